@@ -1,0 +1,13 @@
+find_package(benchmark REQUIRED)
+
+# One Google Benchmark program per bench/<name>_bench.cpp.
+file(GLOB LENSBAKE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(src ${LENSBAKE_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE lensbake_common benchmark::benchmark)
+endforeach()
+
+# Stress run of the exact lens tracer (bench/lens_stress.h): build/bin/lens_stress --help
+add_executable(lens_stress lens_stress.cpp)
+target_link_libraries(lens_stress PRIVATE lensbake_common CLI11::CLI11)

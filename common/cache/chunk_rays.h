@@ -1,0 +1,17 @@
+#pragma once
+// What a chunk of a lens cache holds, traced live: the writer bakes chunks with it, and a reader
+// that finds a chunk corrupt serves the very same rays from it instead (identical by
+// construction: the same function, the same seed).
+
+#include "common/cache/format.h"
+#include "common/camera/camera_ray.h"
+#include "common/camera/live_lens.h"
+
+namespace lensbake::cache {
+
+// Fills out[0 .. chunk.raw_bytes / 32) with chunk `chunk`'s records, in the format's order
+// (format.h). `lens` must be the set-up the header's key was made from.
+void trace_chunk_rays(const camera::LiveLens& lens, const CacheHeader& header,
+                      const ChunkEntry& chunk, camera::CameraRay* out);
+
+}  // namespace lensbake::cache

@@ -1,0 +1,227 @@
+#include "common/cache/reader.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+#include <fmt/format.h>
+#include <zstd.h>
+
+namespace lensbake::cache {
+
+namespace {
+
+// Reads up to `size` bytes at `offset`; returns how many were read (< size only at end of file),
+// or -1 on an I/O error.
+std::int64_t read_at(int fd, std::uint8_t* data, std::size_t size, std::uint64_t offset) {
+    std::size_t got = 0;
+    while (got < size) {
+        const ssize_t n = ::pread(fd, data + got, size - got, static_cast<off_t>(offset + got));
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            return -1;
+        }
+        if (n == 0) break;
+        got += static_cast<std::size_t>(n);
+    }
+    return static_cast<std::int64_t>(got);
+}
+
+struct DCtxDeleter {
+    void operator()(ZSTD_DCtx* c) const { ZSTD_freeDCtx(c); }
+};
+
+// Limits on header fields that no real cache comes near; they keep a hostile header (with a
+// valid checksum) from making the reader plan billions of chunks.
+constexpr std::uint32_t kMaxResolution = 1u << 16;
+constexpr std::uint32_t kMaxSpp = 1u << 24;
+constexpr std::uint32_t kMaxBins = 1u << 26;
+constexpr std::uint32_t kMaxBundle = 1u << 20;
+
+std::string check_header_fields(const CacheHeader& h) {
+    const CacheKey& k = h.key;
+    if (h.record_format != RecordFormat::ray32 || h.record_bytes != kRecordBytes)
+        return fmt::format("record format {} of {} bytes (this build reads format 1, 32 bytes)",
+                           static_cast<std::uint32_t>(h.record_format), h.record_bytes);
+    if (h.filter != RecordFilter::none && h.filter != RecordFilter::shuffle32)
+        return fmt::format("unknown record filter {}", static_cast<std::uint32_t>(h.filter));
+    if (h.codec != ChunkCodec::zstd)
+        return fmt::format("unknown codec {}", static_cast<std::uint32_t>(h.codec));
+    if (!(k.sensor_width_mm > 0.0) || !(k.sensor_height_mm > 0.0) || !std::isfinite(k.focus_m) ||
+        !(k.focus_m > 0.0) || k.spp == 0 || k.spp > kMaxSpp)
+        return "sensor, focus or sample count out of range";
+    switch (k.layout) {
+        case camera::SamplePlan::pixel:
+            if (k.width == 0 || k.height == 0 || k.width > kMaxResolution ||
+                k.height > kMaxResolution || h.tile_size == 0 || h.tile_size > 4096 ||
+                h.max_chunk_samples == 0 || h.first_pass_samples == 0 || h.pass_growth < 2)
+                return "pixel layout fields out of range";
+            break;
+        case camera::SamplePlan::radial:
+            if (!(k.radial_bin_width_mm > 0.0) || k.radial_bin_count == 0 ||
+                k.radial_bin_count > kMaxBins || k.radial_bundle_size == 0 ||
+                k.radial_bundle_size > kMaxBundle || h.bins_per_chunk == 0)
+                return "radial layout fields out of range";
+            break;
+        default:
+            return fmt::format("unknown layout {}", static_cast<std::uint32_t>(k.layout));
+    }
+    if (h.key_hash != cache_key_hash(k)) return "the key hash does not match the key fields";
+    if (h.index_offset != kHeaderBytes || h.index_bytes != h.chunk_count * kIndexEntryBytes)
+        return "the index is not where the header says";
+    if (h.chunk_count != planned_chunk_count(h))
+        return fmt::format("{} chunks, the layout has {}", h.chunk_count, planned_chunk_count(h));
+    if (h.file_bytes < h.index_offset + h.index_bytes) return "the file is shorter than its index";
+    return {};
+}
+
+}  // namespace
+
+CacheReader::~CacheReader() {
+    if (fd_ >= 0) ::close(fd_);
+}
+
+tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const std::string& path) {
+    const auto error = [&](std::string message) {
+        return tl::unexpected(fmt::format("{}: {}", path, message));
+    };
+    std::unique_ptr<CacheReader> r(new CacheReader);
+    r->path_ = path;
+    r->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (r->fd_ < 0) return error(fmt::format("cannot open: {}", std::strerror(errno)));
+    struct stat st {};
+    if (::fstat(r->fd_, &st) != 0) return error(fmt::format("cannot stat: {}", std::strerror(errno)));
+    if (!S_ISREG(st.st_mode)) return error("not a regular file");
+    const std::uint64_t size = static_cast<std::uint64_t>(st.st_size);
+    if (size == 0) return error("empty file (0 bytes): not a lens cache");
+
+    // magic, version, header
+    std::array<std::uint8_t, kHeaderBytes> head{};
+    const std::int64_t got = read_at(r->fd_, head.data(), head.size(), 0);
+    if (got < 0) return error(fmt::format("read failed: {}", std::strerror(errno)));
+    const std::size_t have = static_cast<std::size_t>(got);
+    if (std::memcmp(head.data(), kCacheMagic, std::min(have, sizeof kCacheMagic)) != 0)
+        return error("not a lens cache (it does not start with the LBCACHE magic)");
+    const auto truncated_header = [&] {
+        return error(fmt::format("truncated: the file ends inside the header ({} of {} bytes)",
+                                 have, kHeaderBytes));
+    };
+    if (have < 12) return truncated_header();
+    const std::uint32_t version = static_cast<std::uint32_t>(head[8]) | (head[9] << 8) |
+                                  (head[10] << 16) | (static_cast<std::uint32_t>(head[11]) << 24);
+    if (version != kCacheFormatVersion)
+        return error(fmt::format("format version {}, this build reads version {}: bake the cache "
+                                 "again",
+                                 version, kCacheFormatVersion));
+    if (have < kHeaderBytes) return truncated_header();
+    const std::span<const std::uint8_t, kHeaderBytes> head_span(head);
+    if (stored_header_checksum(head_span) != computed_header_checksum(head_span))
+        return error("header checksum mismatch: the header is corrupt");
+    r->header_ = decode_header(head_span);
+    const CacheHeader& h = r->header_;
+    if (const std::string why = check_header_fields(h); !why.empty())
+        return error(fmt::format("inconsistent header: {}", why));
+
+    // size
+    if (size < h.file_bytes)
+        return error(fmt::format("truncated: {} of {} bytes (an interrupted copy?)", size,
+                                 h.file_bytes));
+    if (size > h.file_bytes)
+        return error(fmt::format("{} bytes after the end of the cache ({} bytes): not one whole "
+                                 "cache file",
+                                 size - h.file_bytes, h.file_bytes));
+
+    // index
+    std::vector<std::uint8_t> index(h.index_bytes);
+    if (read_at(r->fd_, index.data(), index.size(), h.index_offset) !=
+        static_cast<std::int64_t>(index.size()))
+        return error("cannot read the chunk index");
+    if (checksum(index) != h.index_checksum)
+        return error("chunk index checksum mismatch: the index is corrupt");
+    r->chunks_ = decode_index(index);
+    const std::vector<ChunkEntry> plan = plan_chunks(h);
+    std::uint64_t offset = h.index_offset + h.index_bytes;
+    for (std::size_t i = 0; i < plan.size(); ++i) {
+        const ChunkEntry& c = r->chunks_[i];
+        const ChunkEntry& p = plan[i];
+        if (c.first != p.first || c.last != p.last || c.sample_begin != p.sample_begin ||
+            c.sample_end != p.sample_end || c.raw_bytes != p.raw_bytes)
+            return error(fmt::format("inconsistent chunk index: chunk {} does not hold what the "
+                                     "layout puts there",
+                                     i));
+        if (c.offset != offset || c.compressed_bytes == 0)
+            return error(fmt::format("inconsistent chunk index: chunk {} is not where it belongs",
+                                     i));
+        offset += c.compressed_bytes;
+    }
+    if (offset != h.file_bytes)
+        return error("inconsistent chunk index: the chunks do not end where the file does");
+    return r;
+}
+
+std::string CacheReader::describe_chunk(std::size_t i) const {
+    const ChunkEntry& c = chunks_[i];
+    switch (header_.key.layout) {
+        case camera::SamplePlan::pixel:
+            return fmt::format("chunk {} (tile {}, samples {}-{})", i, c.first, c.sample_begin,
+                               c.sample_end);
+        case camera::SamplePlan::radial:
+            return fmt::format("chunk {} (bins {}-{})", i, c.first, c.last);
+    }
+    return fmt::format("chunk {}", i);
+}
+
+tl::expected<void, std::string> CacheReader::read_compressed(std::size_t i,
+                                                             std::vector<std::uint8_t>& bytes) const {
+    const ChunkEntry& c = chunks_[i];
+    bytes.resize(c.compressed_bytes);
+    const std::int64_t got = read_at(fd_, bytes.data(), bytes.size(), c.offset);
+    if (got != static_cast<std::int64_t>(bytes.size()))
+        return tl::unexpected(fmt::format("{}: {}: read failed{}", path_, describe_chunk(i),
+                                          got < 0 ? fmt::format(": {}", std::strerror(errno))
+                                                  : std::string(" (file shrank?)")));
+    if (checksum(bytes) != c.checksum)
+        return tl::unexpected(fmt::format("{}: {}: checksum mismatch: the chunk is corrupt", path_,
+                                          describe_chunk(i)));
+    return {};
+}
+
+tl::expected<void, std::string> CacheReader::verify_chunk(std::size_t i) const {
+    thread_local std::vector<std::uint8_t> bytes;
+    return read_compressed(i, bytes);
+}
+
+tl::expected<void, std::string> CacheReader::read_chunk(std::size_t i,
+                                                        camera::CameraRay* out) const {
+    thread_local std::vector<std::uint8_t> bytes, planes;
+    thread_local std::unique_ptr<ZSTD_DCtx, DCtxDeleter> dctx{ZSTD_createDCtx()};
+    if (auto ok = read_compressed(i, bytes); !ok) return ok;
+    const ChunkEntry& c = chunks_[i];
+    const auto bad = [&](std::string why) {
+        return tl::unexpected(fmt::format("{}: {}: does not decompress: {}", path_,
+                                          describe_chunk(i), why));
+    };
+    const unsigned long long content = ZSTD_getFrameContentSize(bytes.data(), bytes.size());
+    if (content != c.raw_bytes)
+        return bad(fmt::format("the frame holds {} bytes, the index says {}", content, c.raw_bytes));
+    auto* records = reinterpret_cast<std::uint8_t*>(out);
+    std::uint8_t* target = records;
+    if (header_.filter == RecordFilter::shuffle32) {
+        planes.resize(c.raw_bytes);
+        target = planes.data();
+    }
+    const std::size_t n =
+        ZSTD_decompressDCtx(dctx.get(), target, c.raw_bytes, bytes.data(), bytes.size());
+    if (ZSTD_isError(n)) return bad(ZSTD_getErrorName(n));
+    if (n != c.raw_bytes) return bad(fmt::format("{} bytes, expected {}", n, c.raw_bytes));
+    if (header_.filter == RecordFilter::shuffle32)
+        unshuffle_records(planes.data(), c.raw_bytes / kRecordBytes, records);
+    return {};
+}
+
+}  // namespace lensbake::cache

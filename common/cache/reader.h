@@ -1,0 +1,67 @@
+#pragma once
+// Reading a lens cache (format.h): open() checks the file before anything trusts it, in this
+// order, each problem with its own message (prefixed "<path>: "):
+//
+// | problem                               | message starts with                                |
+// |---------------------------------------|----------------------------------------------------|
+// | cannot be opened                      | cannot open                                        |
+// | 0 bytes                               | empty file                                         |
+// | does not start with "LBCACHE\0"       | not a lens cache                                   |
+// | ends inside the header                | truncated: the file ends inside the header         |
+// | another format version                | format version N, this build reads version 1       |
+// | header checksum fails                 | header checksum mismatch                           |
+// | header fields contradict each other   | inconsistent header                                |
+// | shorter than the header says          | truncated: N of M bytes                            |
+// | longer than the header says           | N bytes after the end of the cache                 |
+// | index checksum fails                  | chunk index checksum mismatch                      |
+// | index does not match the layout       | inconsistent chunk index                           |
+// | a chunk's checksum fails (on read)    | chunk I (tile T, samples A-B): checksum mismatch   |
+// | a chunk does not decompress (on read) | chunk I (...): does not decompress                 |
+//
+// Whether the cache fits the camera is key_mismatch() (key.h) on header().key. Chunks are read
+// with pread() on demand (nothing is mapped or read ahead); every read verifies the chunk's
+// checksum. All const member functions are thread-safe.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <tl/expected.hpp>
+
+#include "common/cache/format.h"
+#include "common/camera/camera_ray.h"
+
+namespace lensbake::cache {
+
+class CacheReader {
+public:
+    static tl::expected<std::unique_ptr<CacheReader>, std::string> open(const std::string& path);
+    ~CacheReader();
+    CacheReader(const CacheReader&) = delete;
+    CacheReader& operator=(const CacheReader&) = delete;
+
+    const std::string& path() const { return path_; }
+    const CacheHeader& header() const { return header_; }
+    const std::vector<ChunkEntry>& chunks() const { return chunks_; }
+
+    // "chunk 17 (tile 3, samples 16-64)" / "chunk 2 (bins 256-384)"
+    std::string describe_chunk(std::size_t i) const;
+
+    // Reads chunk i's bytes and checks their checksum.
+    tl::expected<void, std::string> verify_chunk(std::size_t i) const;
+    // Reads, verifies, decompresses and unfilters chunk i into out[0 .. raw_bytes / 32).
+    tl::expected<void, std::string> read_chunk(std::size_t i, camera::CameraRay* out) const;
+
+private:
+    CacheReader() = default;
+    tl::expected<void, std::string> read_compressed(std::size_t i,
+                                                    std::vector<std::uint8_t>& bytes) const;
+
+    int fd_ = -1;
+    std::string path_;
+    CacheHeader header_;
+    std::vector<ChunkEntry> chunks_;
+};
+
+}  // namespace lensbake::cache

@@ -1,0 +1,208 @@
+#include "common/cache/writer.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <fmt/format.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+#include <zstd.h>
+
+#include "common/cache/chunk_rays.h"
+
+namespace lensbake::cache {
+
+namespace {
+
+struct CompressedChunk {
+    std::size_t index = 0;
+    std::vector<std::uint8_t> bytes;
+    std::uint64_t checksum = 0;
+    std::string error;
+};
+
+struct CCtxDeleter {
+    void operator()(ZSTD_CCtx* c) const { ZSTD_freeCCtx(c); }
+};
+
+// Per-thread scratch: the chunk's records, the filtered bytes, a zstd context.
+struct Scratch {
+    std::vector<camera::CameraRay> rays;
+    std::vector<std::uint8_t> filtered;
+    std::unique_ptr<ZSTD_CCtx, CCtxDeleter> cctx{ZSTD_createCCtx()};
+};
+
+std::string errno_text() { return std::strerror(errno); }
+
+bool write_all(int fd, const std::uint8_t* data, std::size_t size, std::uint64_t offset) {
+    while (size > 0) {
+        const ssize_t n = ::pwrite(fd, data, size, static_cast<off_t>(offset));
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            return false;
+        }
+        data += n;
+        size -= static_cast<std::size_t>(n);
+        offset += static_cast<std::uint64_t>(n);
+    }
+    return true;
+}
+
+}  // namespace
+
+std::string temp_path_for(const std::string& path) {
+    return fmt::format("{}.tmp-{}", path, static_cast<long>(::getpid()));
+}
+
+tl::expected<BakeResult, std::string> write_cache_file(CacheHeader header,
+                                                       const ChunkProducer& produce,
+                                                       const std::string& path,
+                                                       const BakeOptions& options) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<ChunkEntry> chunks = plan_chunks(header);
+    header.chunk_count = chunks.size();
+    header.index_offset = kHeaderBytes;
+    header.index_bytes = chunks.size() * kIndexEntryBytes;
+    header.codec_level = options.zstd_level;
+    header.filter = options.filter;
+
+    const std::string temp = temp_path_for(path);
+    const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) return tl::unexpected(fmt::format("{}: cannot create: {}", temp, errno_text()));
+    const auto fail = [&](std::string message) -> tl::expected<BakeResult, std::string> {
+        ::close(fd);
+        ::unlink(temp.c_str());
+        return tl::unexpected(std::move(message));
+    };
+
+    // trace + compress in parallel, write in index order
+    std::uint64_t offset = header.index_offset + header.index_bytes;
+    std::string error;
+    std::atomic<bool> stop{false};
+    std::size_t next = 0, done = 0;
+    tbb::enumerable_thread_specific<Scratch> scratch;
+    const std::size_t tokens = 2 * static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
+    try {
+        tbb::parallel_pipeline(
+            tokens,
+            tbb::make_filter<void, std::size_t>(
+                tbb::filter_mode::serial_in_order,
+                [&](tbb::flow_control& fc) -> std::size_t {
+                    if (next == chunks.size() || stop.load()) {
+                        fc.stop();
+                        return 0;
+                    }
+                    return next++;
+                }) &
+                tbb::make_filter<std::size_t, std::shared_ptr<CompressedChunk>>(
+                    tbb::filter_mode::parallel,
+                    [&](std::size_t i) {
+                        auto out = std::make_shared<CompressedChunk>();
+                        out->index = i;
+                        if (stop.load()) return out;
+                        Scratch& s = scratch.local();
+                        const ChunkEntry& c = chunks[i];
+                        const std::size_t count = c.raw_bytes / kRecordBytes;
+                        s.rays.resize(count);
+                        produce(c, s.rays.data());
+                        const auto* raw = reinterpret_cast<const std::uint8_t*>(s.rays.data());
+                        const std::uint8_t* input = raw;
+                        if (header.filter == RecordFilter::shuffle32) {
+                            s.filtered.resize(c.raw_bytes);
+                            shuffle_records(raw, count, s.filtered.data());
+                            input = s.filtered.data();
+                        }
+                        out->bytes.resize(ZSTD_compressBound(c.raw_bytes));
+                        const std::size_t n =
+                            ZSTD_compressCCtx(s.cctx.get(), out->bytes.data(), out->bytes.size(),
+                                              input, c.raw_bytes, options.zstd_level);
+                        if (ZSTD_isError(n)) {
+                            out->error = fmt::format("zstd: {}", ZSTD_getErrorName(n));
+                            return out;
+                        }
+                        out->bytes.resize(n);
+                        out->checksum = checksum(out->bytes);
+                        return out;
+                    }) &
+                tbb::make_filter<std::shared_ptr<CompressedChunk>, void>(
+                    tbb::filter_mode::serial_in_order,
+                    [&](const std::shared_ptr<CompressedChunk>& c) {
+                        if (stop.load()) return;
+                        if (!c->error.empty()) {
+                            error = c->error;
+                            stop = true;
+                            return;
+                        }
+                        if (!write_all(fd, c->bytes.data(), c->bytes.size(), offset)) {
+                            error = fmt::format("{}: write failed: {}", temp, errno_text());
+                            stop = true;
+                            return;
+                        }
+                        ChunkEntry& e = chunks[c->index];
+                        e.offset = offset;
+                        e.compressed_bytes = c->bytes.size();
+                        e.checksum = c->checksum;
+                        offset += c->bytes.size();
+                        ++done;
+                        if (options.on_progress && !options.on_progress(done, chunks.size())) {
+                            error = "cancelled";
+                            stop = true;
+                        }
+                    }));
+    } catch (const std::exception& e) {
+        return fail(fmt::format("{}: bake failed: {}", temp, e.what()));
+    }
+    if (!error.empty()) return fail(error);
+
+    // index, then header, then flush and rename
+    const std::vector<std::uint8_t> index = encode_index(chunks);
+    header.index_checksum = checksum(index);
+    header.file_bytes = offset;
+    const std::vector<std::uint8_t> head = encode_header(header);
+    if (!write_all(fd, index.data(), index.size(), header.index_offset) ||
+        !write_all(fd, head.data(), head.size(), 0))
+        return fail(fmt::format("{}: write failed: {}", temp, errno_text()));
+    if (::fsync(fd) != 0) return fail(fmt::format("{}: fsync failed: {}", temp, errno_text()));
+    if (::close(fd) != 0) {
+        ::unlink(temp.c_str());
+        return tl::unexpected(fmt::format("{}: close failed: {}", temp, errno_text()));
+    }
+    if (::rename(temp.c_str(), path.c_str()) != 0) {
+        const std::string why = errno_text();
+        ::unlink(temp.c_str());
+        return tl::unexpected(fmt::format("{}: cannot rename to {}: {}", temp, path, why));
+    }
+
+    BakeResult result;
+    result.path = path;
+    result.header = header;
+    result.raw_bytes = header.record_count * kRecordBytes;
+    result.file_bytes = header.file_bytes;
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return result;
+}
+
+tl::expected<BakeResult, std::string> bake_cache(const camera::LiveLens& lens, const CacheKey& key,
+                                                 const std::string& path,
+                                                 const BakeOptions& options) {
+    const CacheHeader header = make_header(key, options.filter, options.zstd_level,
+                                           lens.sensor_z_mm);
+    return write_cache_file(
+        header,
+        [&](const ChunkEntry& chunk, camera::CameraRay* out) {
+            trace_chunk_rays(lens, header, chunk, out);
+        },
+        path, options);
+}
+
+}  // namespace lensbake::cache

@@ -1,0 +1,139 @@
+#pragma once
+// The realistic camera's rays read from a baked lens cache (common/cache): the same CameraRays,
+// bit for bit, as the live source of the same sample plan (live_lens_rays for the pixel plan,
+// live_radial_rays for the radial plan), because the cache stores exactly what those compute.
+//
+// Memory: chunks are read with pread() when first needed, checked, decompressed and kept in a
+// small LRU of at most memory_budget_bytes of decompressed records (plus the chunks threads are
+// using or loading at that moment: at most one or two per thread), whatever the file's size.
+// The pixel layout needs a tile's chunks of every pass while the renderer is on that tile, about
+// 8 KiB * spp per thread: 16 threads at 256 spp use 32 MiB; budgets below that re-read chunks.
+//
+// Corruption: a file up to verify_at_open_max_bytes has every chunk's checksum verified at open;
+// larger files verify each chunk when it is read. A chunk that fails (checksum, decompression,
+// I/O) is traced live instead -- the writer's own function, so the rays are identical -- and the
+// first failure is reported once through on_problem; stats() counts them all.
+//
+// Samples past the cache's spp (pixel layout) are traced live, also identical.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include <tl/expected.hpp>
+
+#include "common/cache/format.h"
+#include "common/cache/key.h"
+#include "common/cache/reader.h"
+#include "common/camera/camera_ray.h"
+#include "common/camera/live_lens.h"
+#include "common/camera/radial_plan.h"
+
+namespace lensbake::camera {
+
+struct CachedLensOptions {
+    std::size_t memory_budget_bytes = std::size_t{64} << 20;      // decompressed chunks kept
+    std::uint64_t verify_at_open_max_bytes = std::uint64_t{256} << 20;
+    // Called once, with the first problem found in a chunk (from whichever thread found it).
+    std::function<void(const std::string&)> on_problem;
+};
+
+struct CachedLensStats {
+    std::uint64_t chunks_loaded = 0;         // read + decompressed (again after an eviction)
+    std::uint64_t chunks_traced_live = 0;    // loads of bad chunks, served by live tracing
+    std::uint64_t bad_chunks = 0;            // distinct chunks that failed
+    std::uint64_t compressed_bytes_read = 0;
+    std::uint64_t resident_bytes_peak = 0;   // decompressed bytes held by the LRU, at most
+    std::uint64_t samples_traced_live = 0;   // pixel layout: samples past the cache's spp
+    std::string first_problem;
+};
+
+class CachedLens {
+public:
+    CachedLens(const CachedLens&) = delete;
+    CachedLens& operator=(const CachedLens&) = delete;
+
+    const cache::CacheHeader& header() const { return reader_->header(); }
+    const std::string& path() const { return reader_->path(); }
+    SamplePlan plan() const { return header().key.layout; }
+    CachedLensStats stats() const;
+
+private:
+    struct Loaded {
+        std::vector<CameraRay> rays;
+    };
+    struct Slot {
+        std::shared_future<std::shared_ptr<const Loaded>> data;
+        std::uint64_t last_use = 0;
+        std::size_t bytes = 0;  // 0 while loading
+    };
+
+    CachedLens() = default;
+    std::shared_ptr<const Loaded> chunk(std::uint32_t index);
+    std::shared_ptr<const Loaded> load(std::uint32_t index);
+    void report(const std::string& problem);
+
+    std::unique_ptr<cache::CacheReader> reader_;
+    const LiveLens* live_ = nullptr;
+    std::vector<cache::ChunkEntry> chunks_;
+    std::vector<cache::SampleRange> ranges_;  // pixel layout: each tile's chunks' sample ranges
+    RadialPlan radial_;
+    std::unique_ptr<std::atomic<bool>[]> bad_;
+    CachedLensOptions options_;
+
+    mutable std::mutex mutex_;
+    std::unordered_map<std::uint32_t, Slot> slots_;
+    std::uint64_t clock_ = 0;
+    std::size_t resident_bytes_ = 0;
+    CachedLensStats stats_;
+    std::atomic<bool> reported_{false};
+
+    friend tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(
+        const std::string&, const LiveLens&, int, std::uint64_t, SamplePlan, CachedLensOptions);
+    friend void cached_lens_rays(CachedLens&, int, int, std::uint32_t, int, CameraRay*);
+};
+
+// Opens the cache at `path` for the camera `live` rendering spp samples per pixel with `seed` in
+// sample plan `plan`. Errors: the reader's (reader.h), and "<path>: cache is for focus 2 m, the
+// camera wants 3 m" (key.h key_mismatch) when the cache is for other rays. `live` must outlive
+// the CachedLens (bad chunks and samples past spp are traced with it).
+tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(
+    const std::string& path, const LiveLens& live, int spp, std::uint64_t seed, SamplePlan plan,
+    CachedLensOptions options = {});
+
+// Camera rays for samples [sample_begin, sample_begin + count) of pixel (x, y): equal to
+// live_lens_rays / live_radial_rays. Thread-safe.
+void cached_lens_rays(CachedLens& lens, int x, int y, std::uint32_t sample_begin, int count,
+                      CameraRay* out);
+
+// --- choosing the source for a render (render --cache auto|off|FILE) --------------------------
+
+struct LensCacheChoice {
+    std::unique_ptr<CachedLens> cache;  // null: trace the lens live
+    std::string path;                   // the cache used or looked for; empty with "off"
+    std::string message;                // print once before rendering; empty = nothing to say
+    std::string bake_command;           // the command that bakes the wanted cache; empty when used
+    std::string summary;                // the summary line's cache field, e.g. "radial cache
+                                        // caches/x.lbc", "none (live)", "off (live)",
+                                        // "rejected (live)"
+};
+
+// `cache_arg`: "auto" (look for cache_dir/<cache_file_name(key)>), "off", or a file name.
+LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& live, int spp,
+                                  std::uint64_t seed, SamplePlan plan,
+                                  CachedLensOptions options = {},
+                                  const std::string& cache_dir = cache::default_cache_dir());
+
+// "build/bin/bake cache --lens ... --layout radial [--out FILE]": bakes the cache that `live`
+// with spp / seed / plan wants.
+std::string bake_cache_command(const LiveLens& live, int spp, std::uint64_t seed, SamplePlan plan,
+                               const std::string& out = "");
+
+}  // namespace lensbake::camera

@@ -1,0 +1,83 @@
+#pragma once
+// The realistic camera, traced live: for a pixel sample it picks a sensor point in the pixel
+// and a point where rays get through the rear of the lens, traces the lens exactly (batched
+// tracer) and returns the ray leaving the front element with its radiometric weight.
+//
+// Sensor geometry: pixel (x, y), x to the right and y down in the image, maps to the sensor
+// point p = (-(u - 0.5) W, (v - 0.5) H, sensor_z) with u = (x + jx) / width, v = (y + jy) /
+// height: the lens inverts the image, so this point sees the scene upright and unmirrored.
+//
+// Pupil sampling: per band of sensor radius, the box where rays get through (found by tracing,
+// starting from the rear element's aperture) holds a grid of cells; a cell is open when any of
+// its lattice points lets a ray through from some radius of the band. Samples are uniform over
+// the open cells, rotated to the sensor point's azimuth (the lens is rotationally symmetric),
+// so that few are wasted (wasted_fraction()).
+//
+// Weight: the sensor measures irradiance E = integral of L cos^4(theta) / dz^2 over the
+// sampling plane; each sample carries cos^4(theta) * area / dz^2 * weight_scale. Exposure is
+// calibrated once per set-up: weight_scale is 1 / E_0, E_0 the on-axis irradiance for radiance
+// 1, integrated by quadrature over the same plane, so that a uniform radiance L images to L at
+// the centre, falls off toward the corners only as the lens vignettes (cos^4, pupil clipping),
+// and does not change when the sampling scheme changes.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <tl/expected.hpp>
+
+#include "common/camera/camera_ray.h"
+#include "common/optics/paraxial.h"
+#include "common/optics/prescription.h"
+#include "common/optics/trace.h"
+
+namespace lensbake::camera {
+
+// Everything that fixes the lens's camera rays (also the cache key's lens part).
+struct LensSetup {
+    std::string lens_path;              // lens file (.lens or pbrt .dat)
+    double focus_m = 2.0;               // object distance from the sensor plane, metres
+    std::optional<double> aperture_mm;  // diaphragm diameter; unset = as in the file
+    std::optional<double> fstop;        // or the f-number to reach (exclusive with aperture_mm)
+    double sensor_width_mm = 36.0;
+    double sensor_height_mm = 24.0;
+    int width = 200;  // pixels
+    int height = 200;
+};
+
+// Where rays from one radial band of sensor points get through: a grid of cells over a box on
+// the sampling plane (for a sensor point on the +x axis; rotated to the point's azimuth), of
+// which only the open cells are sampled.
+struct PupilGrid {
+    double x0_mm = 0.0, y0_mm = 0.0;          // lower corner of the box
+    double cell_w_mm = 0.0, cell_h_mm = 0.0;  // cell size
+    std::vector<std::uint32_t> open_cells;    // cy * kPupilGridCells + cx
+    double open_area_mm2 = 0.0;
+};
+inline constexpr int kPupilGridCells = 128;  // cells per side of each band's grid
+
+struct LiveLens {
+    LensSetup setup;
+    optics::Prescription prescription;  // with the diaphragm as set up
+    optics::GaussianOptics optics;      // paraxial analysis of that prescription
+    optics::TraceLens<double> trace_lens;
+    double sensor_z_mm = 0.0;           // sensor plane in camera (lens) space
+    double sampling_plane_z_mm = 0.0;   // plane of the pupil grids (the rear vertex)
+    double probe_extent_mm = 0.0;       // half-size of the square where any ray gets through
+    double field_radius_mm = 0.0;       // half the sensor diagonal
+    double weight_scale = 0.0;          // 1 / (on-axis sensor irradiance for radiance 1)
+    std::vector<PupilGrid> bands;       // per radial band of sensor radius
+};
+
+tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup);
+
+// Camera rays for samples [sample_begin, sample_begin + count) of pixel (x, y). Blocked
+// samples come back with weight 0. Pure function of (seed, pixel, sample index).
+void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
+                    std::uint32_t sample_begin, int count, CameraRay* out);
+
+// Fraction of camera samples the lens blocks, estimated over the image at set-up.
+double wasted_fraction(const LiveLens& lens, std::uint64_t seed, int samples_per_pixel_probe = 4);
+
+}  // namespace lensbake::camera

@@ -1,0 +1,152 @@
+#include "common/camera/radial_plan.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+#include "common/optics/trace.h"
+#include "common/sampling/random.h"
+
+namespace lensbake::camera {
+
+const char* to_string(SamplePlan plan) {
+    switch (plan) {
+        case SamplePlan::pixel: return "pixel";
+        case SamplePlan::radial: return "radial";
+    }
+    return "?";
+}
+
+std::optional<SamplePlan> sample_plan_from_string(std::string_view name) {
+    for (SamplePlan p : {SamplePlan::pixel, SamplePlan::radial})
+        if (name == to_string(p)) return p;
+    return std::nullopt;
+}
+
+RadialPlan make_radial_plan(const LensSetup& s, int spp) {
+    RadialPlan plan;
+    const double pitch_mm = std::min(s.sensor_width_mm / s.width, s.sensor_height_mm / s.height);
+    plan.bin_width_mm = std::min(kRadialBinMaxWidthMm, 0.25 * pitch_mm);
+    const double corner_mm = 0.5 * std::hypot(s.sensor_width_mm, s.sensor_height_mm);
+    plan.bin_count = static_cast<std::uint32_t>(std::ceil(corner_mm / plan.bin_width_mm));
+    plan.bundle_size = static_cast<std::uint32_t>(std::clamp(spp, kRadialBundleMin,
+                                                             kRadialBundleMax));
+    return plan;
+}
+
+// The pupil pick is live_lens_rays's, for a sensor point on the +x axis (no rotation), with the
+// bundle entry's own sample key.
+void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::uint64_t seed,
+                           std::uint32_t bin, std::uint32_t entry_begin, int count,
+                           CameraRay* out) {
+    const double r = radial_bin_centre_mm(plan, bin);
+    const int band_count = static_cast<int>(lens.bands.size());
+    const int band = std::min(band_count - 1,
+                              static_cast<int>(r / lens.field_radius_mm * band_count));
+    const PupilGrid& grid = lens.bands[static_cast<size_t>(band)];
+    if (grid.open_cells.empty()) {  // no ray gets through from this radius
+        std::fill(out, out + count, CameraRay{});
+        return;
+    }
+    const double dz = lens.sampling_plane_z_mm - lens.sensor_z_mm;  // < 0
+    optics::RayBatch batch;
+    double weight[optics::kTraceBatch];
+    for (int begin = 0; begin < count; begin += optics::kTraceBatch) {
+        const int n = std::min(optics::kTraceBatch, count - begin);
+        for (int k = 0; k < n; ++k) {
+            const sampling::SampleKey key{seed, bin,
+                                          entry_begin + static_cast<std::uint32_t>(begin + k)};
+            const double pick = sampling::uniform(key, kBundleDimU) *
+                                static_cast<double>(grid.open_cells.size());
+            const size_t index = std::min(grid.open_cells.size() - 1, static_cast<size_t>(pick));
+            const double fx = pick - static_cast<double>(index);
+            const double fy = sampling::uniform(key, kBundleDimV);
+            const int cx = static_cast<int>(grid.open_cells[index] % kPupilGridCells);
+            const int cy = static_cast<int>(grid.open_cells[index] / kPupilGridCells);
+            const double qx = grid.x0_mm + (cx + fx) * grid.cell_w_mm;
+            const double qy = grid.y0_mm + (cy + fy) * grid.cell_h_mm;
+            batch.ox[k] = r;
+            batch.oy[k] = 0.0;
+            batch.oz[k] = lens.sensor_z_mm;
+            batch.dx[k] = qx - r;
+            batch.dy[k] = qy;
+            batch.dz[k] = dz;
+            // irradiance estimator, as live_lens_rays: cos^4(theta) * area / dz^2
+            const double len2 = batch.dx[k] * batch.dx[k] + batch.dy[k] * batch.dy[k] + dz * dz;
+            const double cos2 = dz * dz / len2;
+            weight[k] = cos2 * cos2 * grid.open_area_mm2 / (dz * dz) * lens.weight_scale;
+        }
+        optics::trace_batch_to_object(lens.trace_lens, batch, n);
+        for (int k = 0; k < n; ++k) {
+            CameraRay& ray = out[begin + k];
+            if (batch.reason[k] != optics::Blocked::none || weight[k] == 0.0) {
+                ray = CameraRay{};
+                continue;
+            }
+            ray.o_mm = glm::vec3(static_cast<float>(batch.ox[k]), static_cast<float>(batch.oy[k]),
+                                 static_cast<float>(batch.oz[k]));
+            ray.d = glm::vec3(static_cast<float>(batch.dx[k]), static_cast<float>(batch.dy[k]),
+                              static_cast<float>(batch.dz[k]));
+            ray.weight = static_cast<float>(weight[k]);
+            ray.wavelength_nm = 0.0f;
+        }
+    }
+}
+
+RadialSample radial_sample(const LensSetup& s, const RadialPlan& plan, std::uint64_t seed, int x,
+                           int y, std::uint32_t sample) {
+    const std::uint32_t pixel = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(s.width) +
+                                static_cast<std::uint32_t>(x);
+    const sampling::SampleKey key{seed, pixel, sample};
+    // sensor point: exactly live_lens_rays's
+    const double u = (x + sampling::uniform(key, sampling::dim::film_x)) / s.width;
+    const double v = (y + sampling::uniform(key, sampling::dim::film_y)) / s.height;
+    const double px = -(u - 0.5) * s.sensor_width_mm;
+    const double py = (v - 0.5) * s.sensor_height_mm;
+    const double r = std::sqrt(px * px + py * py);
+    RadialSample out;
+    out.bin = std::min(plan.bin_count - 1, static_cast<std::uint32_t>(r / plan.bin_width_mm));
+    out.entry = std::min(plan.bundle_size - 1,
+                         static_cast<std::uint32_t>(sampling::uniform(key, sampling::dim::lens_u) *
+                                                    plan.bundle_size));
+    if (r > 0.0) {
+        out.cos_phi = px / r;
+        out.sin_phi = py / r;
+    }
+    return out;
+}
+
+LiveRadialLens::LiveRadialLens(const LiveLens& lens, int spp, std::uint64_t seed)
+    : lens_(&lens),
+      plan_(make_radial_plan(lens.setup, spp)),
+      seed_(seed),
+      once_(new std::once_flag[plan_.bin_count]),
+      ready_(new std::atomic<bool>[plan_.bin_count]),
+      bundles_(plan_.bin_count) {
+    for (std::uint32_t b = 0; b < plan_.bin_count; ++b) ready_[b].store(false, std::memory_order_relaxed);
+}
+
+const CameraRay* LiveRadialLens::bundle(std::uint32_t bin) const {
+    assert(bin < plan_.bin_count);
+    if (!ready_[bin].load(std::memory_order_acquire)) {  // first use: compute, once
+        std::call_once(once_[bin], [&] {
+            std::vector<CameraRay> entries(plan_.bundle_size);
+            radial_bundle_entries(*lens_, plan_, seed_, bin, 0,
+                                  static_cast<int>(plan_.bundle_size), entries.data());
+            bundles_[bin] = std::move(entries);
+            ready_[bin].store(true, std::memory_order_release);
+        });
+    }
+    return bundles_[bin].data();
+}
+
+void live_radial_rays(const LiveRadialLens& lens, int x, int y, std::uint32_t sample_begin,
+                      int count, CameraRay* out) {
+    for (int k = 0; k < count; ++k) {
+        const RadialSample s = radial_sample(lens.lens().setup, lens.plan(), lens.seed(), x, y,
+                                             sample_begin + static_cast<std::uint32_t>(k));
+        out[k] = rotate_about_axis(lens.bundle(s.bin)[s.entry], s.cos_phi, s.sin_phi);
+    }
+}
+
+}  // namespace lensbake::camera

@@ -1,0 +1,119 @@
+#pragma once
+// Sample plans: which camera ray is sample s of pixel (x, y).
+//
+// pixel   every (pixel, sample) has its own sensor point and pupil point: live_lens_rays().
+// radial  the lens is rotationally symmetric, so the rays of a sensor point at radius r are those
+//         of the point (r, 0) rotated about the axis. Sample s of pixel (x, y):
+//           1. the sensor point p is jittered in the pixel exactly as live_lens_rays does it
+//              (dimensions film_x, film_y of the sample key (seed, pixel, s));
+//           2. its radius |p| snaps to the centre r_b = (b + 1/2) w of radial bin b = floor(|p|/w);
+//           3. the ray is entry j = floor(uniform(key, lens_u) * M) of bin b's bundle, rotated
+//              about the axis by p's azimuth.
+//         Entry j of bin b is a pure function of (seed, b, j): a pupil point picked over the open
+//         cells of make_live_lens's pupil grid for r_b (sample key (seed, pixel = b, sample = j),
+//         dimensions kBundleDimU / kBundleDimV), traced from (r_b, 0, sensor_z) and rounded to
+//         float32 with its weight. Live radial rendering computes the entries on the fly (each
+//         bin once, on first use); a radial cache stores them. Both then run the same rotation on
+//         the same float32 entry, so they give bit-identical CameraRays.
+//
+// Plan parameters (make_radial_plan; both are part of a radial cache's key):
+// | parameter    | value                                   | why                                  |
+// |--------------|-----------------------------------------|--------------------------------------|
+// | bin width w  | min(2 um, smallest pixel pitch / 4)     | snapping moves a sensor point by at  |
+// |              |                                         | most w/2 <= 1/8 pixel and <= 1 um    |
+// | bundle size M| spp clamped to [64, 1024]               | a pixel's samples fall in ~10 bins,  |
+// |              |                                         | so they rarely share an entry        |
+// A 36 x 24 mm sensor at 1920 px across has an 18.75 um pitch: w = 2 um, 10 817 bins.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "common/camera/camera_ray.h"
+#include "common/camera/live_lens.h"
+
+namespace lensbake::camera {
+
+enum class SamplePlan : std::uint32_t { pixel = 0, radial = 1 };
+
+const char* to_string(SamplePlan plan);  // "pixel", "radial"
+std::optional<SamplePlan> sample_plan_from_string(std::string_view name);
+
+inline constexpr double kRadialBinMaxWidthMm = 0.002;
+inline constexpr int kRadialBundleMin = 64;
+inline constexpr int kRadialBundleMax = 1024;
+// Sample dimensions of a bundle entry's pupil point (key: seed, pixel = bin, sample = entry).
+// They differ from the pixel sample's dimensions so that pixel b's sample j and bin b's entry j
+// never draw the same numbers.
+inline constexpr std::uint32_t kBundleDimU = 5, kBundleDimV = 6;
+
+struct RadialPlan {
+    double bin_width_mm = 0.0;     // w
+    std::uint32_t bin_count = 0;   // bins cover sensor radii [0, bin_count * w) >= the corner
+    std::uint32_t bundle_size = 0; // M entries per bin
+};
+
+// The plan for a set-up and sample count (table above).
+RadialPlan make_radial_plan(const LensSetup& setup, int spp);
+
+inline double radial_bin_centre_mm(const RadialPlan& plan, std::uint32_t bin) {
+    return (static_cast<double>(bin) + 0.5) * plan.bin_width_mm;
+}
+
+// Entries [entry_begin, entry_begin + count) of bin `bin`'s bundle: rays for the sensor point
+// (r_b, 0, sensor_z), float32, weight 0 (and everything 0) where the lens blocks the ray.
+void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::uint64_t seed,
+                           std::uint32_t bin, std::uint32_t entry_begin, int count,
+                           CameraRay* out);
+
+// Where sample `sample` of pixel (x, y) takes its ray from, and the rotation to apply.
+struct RadialSample {
+    std::uint32_t bin = 0;
+    std::uint32_t entry = 0;
+    double cos_phi = 1.0, sin_phi = 0.0;  // azimuth of the jittered sensor point
+};
+RadialSample radial_sample(const LensSetup& setup, const RadialPlan& plan, std::uint64_t seed,
+                           int x, int y, std::uint32_t sample);
+
+// A bundle entry rotated about the optical axis by phi (computed in double, rounded to float).
+inline CameraRay rotate_about_axis(const CameraRay& ray, double cos_phi, double sin_phi) {
+    if (ray.weight == 0.0f) return CameraRay{};
+    CameraRay out = ray;
+    const double ox = ray.o_mm.x, oy = ray.o_mm.y, dx = ray.d.x, dy = ray.d.y;
+    out.o_mm.x = static_cast<float>(cos_phi * ox - sin_phi * oy);
+    out.o_mm.y = static_cast<float>(sin_phi * ox + cos_phi * oy);
+    out.d.x = static_cast<float>(cos_phi * dx - sin_phi * dy);
+    out.d.y = static_cast<float>(sin_phi * dx + cos_phi * dy);
+    return out;
+}
+
+// The radial plan traced live: each bin's bundle is computed on first use and kept (at most
+// bin_count * M * 32 bytes: 89 MB for 10 817 bins of 256 entries). Thread-safe.
+class LiveRadialLens {
+public:
+    LiveRadialLens(const LiveLens& lens, int spp, std::uint64_t seed);
+
+    const LiveLens& lens() const { return *lens_; }
+    const RadialPlan& plan() const { return plan_; }
+    std::uint64_t seed() const { return seed_; }
+    // Bin b's M entries (computed on the first call for b).
+    const CameraRay* bundle(std::uint32_t bin) const;
+
+private:
+    const LiveLens* lens_;
+    RadialPlan plan_;
+    std::uint64_t seed_;
+    std::unique_ptr<std::once_flag[]> once_;
+    std::unique_ptr<std::atomic<bool>[]> ready_;  // bundles_[b] is filled
+    mutable std::vector<std::vector<CameraRay>> bundles_;
+};
+
+// Camera rays of the radial plan for samples [sample_begin, sample_begin + count) of (x, y).
+void live_radial_rays(const LiveRadialLens& lens, int x, int y, std::uint32_t sample_begin,
+                      int count, CameraRay* out);
+
+}  // namespace lensbake::camera

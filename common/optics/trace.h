@@ -1,0 +1,96 @@
+#pragma once
+// Exact sequential ray trace through a lens prescription (DESIGN.md, "The lens model").
+//
+// Rays are in lens space (mm). trace_to_object() takes a ray that starts on the sensor side
+// and travels toward the object (dz < 0) and refracts it through every surface from the last
+// to the first; trace_to_image() goes the other way. Both intersect each surface on the
+// hemisphere next to its vertex, apply vector Snell's law (normals may face either way),
+// detect total internal reflection and clip against every surface's clear aperture.
+//
+// The scalar tracer is templated on the precision (double is the reference, float exists to
+// measure drift). The batched tracer (trace_batch_to_object) runs kTraceBatch rays at a time
+// in structure-of-arrays form with masked lanes so that the compiler vectorises it; it does
+// exactly the same arithmetic as the scalar double tracer, so the two agree bit for bit.
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "common/optics/prescription.h"
+
+namespace lensbake::optics {
+
+enum class Blocked : std::uint8_t { none = 0, aperture, tir, miss };
+const char* to_string(Blocked reason);  // "none", "aperture", "tir", "miss"
+
+// One surface, reduced to what the tracer needs, in the precision it runs at. The derived
+// members (curvature, index ratios) are computed once in double by make_trace_lens and rounded
+// to Real, so that the scalar and batched tracers read the very same constants.
+template <class Real>
+struct TraceSurface {
+    Real z_vertex_mm = 0;
+    Real radius_mm = 0;             // 0 = planar
+    Real semi_aperture_sq_mm2 = 0;  // (aperture / 2)^2
+    Real n_front = 1;               // index in front of (object side of) the surface
+    Real n_behind = 1;              // index behind (image side of) the surface
+    // derived
+    Real curvature_per_mm = 0;      // 1 / radius; 0 = planar
+    Real eta_to_object = 1;         // n_behind / n_front: refraction toward the object
+    Real eta_to_object_sq = 1;
+    Real eta_to_image = 1;          // n_front / n_behind: refraction toward the sensor
+    Real eta_to_image_sq = 1;
+};
+
+template <class Real>
+struct TraceLens {
+    std::vector<TraceSurface<Real>> surfaces;  // prescription order: object side first
+};
+
+template <class Real>
+TraceLens<Real> make_trace_lens(const Prescription& p);
+
+template <class Real>
+struct LensRay {
+    glm::vec<3, Real> o{0};  // origin, mm
+    glm::vec<3, Real> d{0};  // direction (normalised by the tracer)
+};
+
+// A ray that passes leaves the last surface traced: origin on it, unit direction. A blocked
+// ray is returned as it arrived at the surface that stopped it (origin on the previous surface,
+// or the start), with its direction normalised.
+template <class Real>
+struct TraceResult {
+    LensRay<Real> ray;                 // after the last surface traced: origin on it, unit d
+    int blocked_at = -1;               // 0-based surface row that stopped the ray, -1 = passed
+    Blocked reason = Blocked::none;
+    bool passed() const { return reason == Blocked::none; }
+};
+
+// Sensor side -> object side. When `path` is given, the intersection point at each surface
+// reached is appended (for diagrams), in the order reached; that includes the point where a ray
+// is stopped by an aperture or by total internal reflection (a miss has no point).
+template <class Real>
+TraceResult<Real> trace_to_object(const TraceLens<Real>& lens, LensRay<Real> ray,
+                                  std::vector<glm::dvec3>* path = nullptr);
+
+// Object side -> sensor side (dz > 0): from the first surface to the last.
+template <class Real>
+TraceResult<Real> trace_to_image(const TraceLens<Real>& lens, LensRay<Real> ray,
+                                 std::vector<glm::dvec3>* path = nullptr);
+
+// --- batched tracer ---------------------------------------------------------------------------
+inline constexpr int kTraceBatch = 32;
+
+struct RayBatch {
+    alignas(64) double ox[kTraceBatch], oy[kTraceBatch], oz[kTraceBatch];
+    alignas(64) double dx[kTraceBatch], dy[kTraceBatch], dz[kTraceBatch];
+    alignas(64) std::int32_t blocked_at[kTraceBatch];  // -1 = passed
+    alignas(64) Blocked reason[kTraceBatch];
+};
+
+// Traces lanes [0, count) of `batch` sensor side -> object side, in place. Results are
+// identical to trace_to_object<double> for each lane.
+void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int count = kTraceBatch);
+
+}  // namespace lensbake::optics

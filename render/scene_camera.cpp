@@ -1,0 +1,102 @@
+#include "render/scene_camera.h"
+
+#include <fmt/format.h>
+
+#include "common/optics/lens_file.h"
+#include "common/optics/paraxial.h"
+
+namespace lensbake::render {
+
+namespace {
+
+// Focal length and f-number of a lens file, as a thin lens or pinhole stands in for it.
+struct LensEquivalent {
+    double efl_mm = 0.0;
+    double f_number = 0.0;
+};
+
+tl::expected<LensEquivalent, std::string> lens_equivalent(const camera::CameraConfig& c) {
+    auto lens = optics::load_lens(c.lens_path);
+    if (!lens) return tl::unexpected(lens.error());
+    auto optics = optics::analyze(*lens);
+    if (!optics) return tl::unexpected(optics.error());
+    LensEquivalent eq{optics->efl_mm, optics->f_number};
+    if (c.aperture_mm) {
+        auto stopped = optics::with_diaphragm_diameter(*lens, *c.aperture_mm);
+        if (!stopped) return tl::unexpected(stopped.error());
+        auto stopped_optics = optics::analyze(*stopped);
+        if (!stopped_optics) return tl::unexpected(stopped_optics.error());
+        eq.f_number = stopped_optics->f_number;
+    }
+    return eq;
+}
+
+}  // namespace
+
+tl::expected<SceneCamera, std::string> make_scene_camera(const camera::CameraConfig& c,
+                                                         const camera::FilmConfig& film,
+                                                         std::string_view file) {
+    if (auto checked = camera::check_camera_film(c, film, file); !checked)
+        return tl::unexpected(checked.error());
+    const auto error = [&](std::string_view key, const std::string& message) {
+        return tl::unexpected(fmt::format("{}: camera.{}: {}", file, key, message));
+    };
+    SceneCamera sc;
+    sc.mode = camera::to_string(c.type);
+
+    std::optional<LensEquivalent> eq;
+    if (c.type != camera::CameraType::realistic && !c.lens_path.empty()) {
+        auto found = lens_equivalent(c);
+        if (!found) return error("lens", found.error());
+        eq = *found;
+    }
+    const double f_mm = c.focal_length_mm ? *c.focal_length_mm
+                        : eq              ? eq->efl_mm
+                                          : camera::kDefaultFocalLengthMm;
+    double sensor_z_mm = 0.0;
+    switch (c.type) {
+        case camera::CameraType::pinhole: {
+            camera::PinholeCamera p{f_mm, c.sensor_width_mm, c.sensor_height_mm, film.width,
+                                    film.height};
+            sensor_z_mm = camera::sensor_z_mm(p);
+            sc.description = fmt::format("f = {:.4g} mm", f_mm);
+            sc.model = p;
+            break;
+        }
+        case camera::CameraType::thin_lens: {
+            double fstop = 0.0;
+            if (c.fstop)
+                fstop = *c.fstop;
+            else if (eq)
+                fstop = eq->f_number;
+            else if (c.aperture_mm)
+                fstop = f_mm / *c.aperture_mm;
+            else
+                return error("fstop",
+                             "a thin lens needs fstop or aperture_mm (or a lens to take "
+                             "them from)");
+            auto t = camera::make_thin_lens_camera(f_mm, fstop, c.focus_m, c.sensor_width_mm,
+                                                   c.sensor_height_mm, film.width, film.height);
+            if (!t) return error("focus_m", t.error());
+            sensor_z_mm = camera::sensor_z_mm(*t);
+            sc.description =
+                fmt::format("f = {:.4g} mm, f/{:.3g}, focus {:.4g} m", f_mm, fstop, c.focus_m);
+            sc.model = *t;
+            break;
+        }
+        case camera::CameraType::realistic: {
+            auto lens = camera::make_live_lens(camera::lens_setup(c, film));
+            if (!lens) return error("lens", lens.error());
+            sensor_z_mm = lens->sensor_z_mm;
+            sc.mode = "realistic live";
+            sc.description = fmt::format("{}, f = {:.4g} mm, f/{:.3g}, focus {:.4g} m", c.lens_path,
+                                         lens->optics.efl_mm, lens->optics.f_number, c.focus_m);
+            sc.model = std::move(*lens);
+            break;
+        }
+    }
+    sc.frame = camera::make_camera_frame(c.position_m, c.look_at_m, c.up, sensor_z_mm);
+    return sc;
+}
+
+}  // namespace lensbake::render

@@ -1,0 +1,53 @@
+#pragma once
+// The camera a render uses: one of the three camera models of common/camera, made from the
+// scene's camera and film blocks (after the command line's overrides), and its frame.
+//
+// When the camera block names a lens but asks for a thin lens or a pinhole (or the command
+// line does), the focal length is the lens's paraxial EFL and the thin lens's f-number the
+// lens's (at its diaphragm setting: aperture_mm or the file's); fstop overrides it.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <variant>
+
+#include <tl/expected.hpp>
+
+#include "common/camera/camera_config.h"
+#include "common/camera/camera_frame.h"
+#include "common/camera/live_lens.h"
+#include "common/camera/pinhole_camera.h"
+#include "common/camera/thin_lens_camera.h"
+
+namespace lensbake::render {
+
+struct SceneCamera {
+    std::variant<camera::PinholeCamera, camera::ThinLensCamera, camera::LiveLens> model;
+    camera::CameraFrame frame;
+    std::string mode;         // for the summary: "pinhole", "thinlens", "realistic live"
+    std::string description;  // focal length, f-number, focus
+    bool realistic() const { return std::holds_alternative<camera::LiveLens>(model); }
+};
+
+// Errors name the scene file and the camera key: "file: camera.lens: lens.lens:4: ...".
+tl::expected<SceneCamera, std::string> make_scene_camera(const camera::CameraConfig& config,
+                                                         const camera::FilmConfig& film,
+                                                         std::string_view file);
+
+// Camera-space rays for samples [begin, begin + count) of pixel (x, y).
+inline void camera_rays(const SceneCamera& c, std::uint64_t seed, int x, int y, std::uint32_t begin,
+                        int count, camera::CameraRay* out) {
+    switch (c.model.index()) {
+        case 0:
+            camera::pinhole_rays(std::get<0>(c.model), seed, x, y, begin, count, out);
+            break;
+        case 1:
+            camera::thin_lens_rays(std::get<1>(c.model), seed, x, y, begin, count, out);
+            break;
+        default:
+            camera::live_lens_rays(std::get<2>(c.model), seed, x, y, begin, count, out);
+            break;
+    }
+}
+
+}  // namespace lensbake::render

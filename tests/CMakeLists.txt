@@ -1,0 +1,18 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# One Catch2 executable per tests/<module>_test.cpp.
+file(GLOB LENSBAKE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_library(lensbake_test_main OBJECT test_main.cpp)
+target_link_libraries(lensbake_test_main PUBLIC Catch2::Catch2)
+foreach(src ${LENSBAKE_TEST_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE lensbake_common lensbake_test_main Catch2::Catch2)
+    # the renderer's tests link its code (render/CMakeLists.txt: lensbake_render)
+    if(name MATCHES "^render_" AND TARGET lensbake_render)
+        target_link_libraries(${name} PRIVATE lensbake_render)
+    endif()
+    target_compile_definitions(${name} PRIVATE LENSBAKE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+    catch_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+endforeach()
