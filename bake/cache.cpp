@@ -91,16 +91,17 @@ tl::expected<Camera, std::string> camera_from_scene(const std::string& file) {
     if (auto ok = camera::check_camera_film(config, film, file); !ok)
         return tl::unexpected(ok.error());
     if (config.type != camera::CameraType::realistic)
-        return tl::unexpected(fmt::format("{}: camera.type: a {} camera has no lens to cache (only "
-                                          "realistic cameras trace a lens)",
-                                          file, camera::to_string(config.type)));
+        return tl::unexpected(
+            fmt::format("{}: camera.type: a {} camera has no lens to cache (only "
+                        "realistic cameras trace a lens)",
+                        file, camera::to_string(config.type)));
     return Camera{camera::lens_setup(config, film), film.spp, film.seed};
 }
 
 tl::expected<Camera, std::string> camera_from_args(const CacheArgs& a) {
     if (a.lens_path.empty() || !a.width || !a.height || !a.spp)
-        return tl::unexpected(std::string(
-            "give --scene SCENE.json, or --lens, --width, --height and --spp"));
+        return tl::unexpected(
+            std::string("give --scene SCENE.json, or --lens, --width, --height and --spp"));
     Camera c;
     c.setup.lens_path = a.lens_path;
     c.setup.width = *a.width;
@@ -114,9 +115,10 @@ tl::expected<Camera, std::string> camera_from_args(const CacheArgs& a) {
         char x = 0, extra = 0;
         if (std::sscanf(a.sensor.c_str(), "%lf%c%lf%c", &w, &x, &h, &extra) != 3 ||
             (x != 'x' && x != 'X') || !(w > 0.0) || !(h > 0.0))
-            return tl::unexpected(fmt::format("--sensor: expected WIDTHxHEIGHT in mm (36x24), got "
-                                              "\"{}\"",
-                                              a.sensor));
+            return tl::unexpected(
+                fmt::format("--sensor: expected WIDTHxHEIGHT in mm (36x24), got "
+                            "\"{}\"",
+                            a.sensor));
         c.setup.sensor_width_mm = w;
         c.setup.sensor_height_mm = h;
     }
@@ -141,7 +143,8 @@ int run_cache(const CacheArgs& args) {
                    args.layout);
         return 1;
     }
-    auto cam = args.scene_path.empty() ? camera_from_args(args) : camera_from_scene(args.scene_path);
+    auto cam =
+        args.scene_path.empty() ? camera_from_args(args) : camera_from_scene(args.scene_path);
     if (!cam) {
         fmt::print(stderr, "bake cache: {}\n", cam.error());
         return 1;
@@ -182,8 +185,8 @@ int run_cache(const CacheArgs& args) {
             constexpr int width = 40;
             const int filled = static_cast<int>(width * done / total);
             fmt::print(stderr, "\r[{}{}] {:3d}% {}/{} chunks", std::string(filled, '='),
-                       std::string(width - filled, ' '), static_cast<int>(100 * done / total),
-                       done, total);
+                       std::string(width - filled, ' '), static_cast<int>(100 * done / total), done,
+                       total);
             if (done == total) fmt::print(stderr, "\n");
             return true;
         };
@@ -199,9 +202,9 @@ int run_cache(const CacheArgs& args) {
     std::string layout_text;
     switch (*layout) {
         case camera::SamplePlan::pixel:
-            layout_text = fmt::format("pixel ({} x {} px, {} spp, {}x{} tiles, {} chunks)",
-                                      h.key.width, h.key.height, h.key.spp, h.tile_size,
-                                      h.tile_size, h.chunk_count);
+            layout_text =
+                fmt::format("pixel ({} x {} px, {} spp, {}x{} tiles, {} chunks)", h.key.width,
+                            h.key.height, h.key.spp, h.tile_size, h.tile_size, h.chunk_count);
             break;
         case camera::SamplePlan::radial:
             layout_text = fmt::format("radial ({} bins of {:g} um, {} rays each, {} chunks)",
@@ -213,10 +216,10 @@ int run_cache(const CacheArgs& args) {
     fmt::print("bake cache: {}\n", baked->path);
     fmt::print("  layout           {}\n", layout_text);
     fmt::print("  rays stored      {}\n", h.record_count);
-    fmt::print("  bytes on disk    {} ({} bytes)\n", human_bytes(static_cast<double>(baked->file_bytes)),
-               baked->file_bytes);
-    fmt::print("  bytes per ray    {:.2f} (raw {})\n", static_cast<double>(baked->file_bytes) / rays,
-               cache::kRecordBytes);
+    fmt::print("  bytes on disk    {} ({} bytes)\n",
+               human_bytes(static_cast<double>(baked->file_bytes)), baked->file_bytes);
+    fmt::print("  bytes per ray    {:.2f} (raw {})\n",
+               static_cast<double>(baked->file_bytes) / rays, cache::kRecordBytes);
     fmt::print("  compression      {:.3f}x (raw / compressed; zstd {}, {})\n",
                static_cast<double>(baked->raw_bytes) / static_cast<double>(baked->file_bytes),
                h.codec_level, cache::to_string(h.filter));
@@ -234,12 +237,12 @@ void add_cache_command(CLI::App& app, int& exit_code) {
     CLI::Option* scene =
         cmd->add_option("--scene", args->scene_path, "Scene file: its camera and film blocks");
     CLI::Option* lens = cmd->add_option("--lens", args->lens_path, "Lens file (.lens or .dat)");
-    CLI::Option* width = cmd->add_option("--width", args->width, "Image width, px")
-                             ->check(CLI::Range(1, 16384));
-    CLI::Option* height = cmd->add_option("--height", args->height, "Image height, px")
-                              ->check(CLI::Range(1, 16384));
-    CLI::Option* spp = cmd->add_option("--spp", args->spp, "Samples per pixel")
-                           ->check(CLI::Range(1, 1000000));
+    CLI::Option* width =
+        cmd->add_option("--width", args->width, "Image width, px")->check(CLI::Range(1, 16384));
+    CLI::Option* height =
+        cmd->add_option("--height", args->height, "Image height, px")->check(CLI::Range(1, 16384));
+    CLI::Option* spp =
+        cmd->add_option("--spp", args->spp, "Samples per pixel")->check(CLI::Range(1, 1000000));
     CLI::Option* focus =
         cmd->add_option("--focus", args->focus_m, "Focus distance from the sensor plane, m");
     CLI::Option* aperture =

@@ -45,8 +45,8 @@ int run_info(const InfoArgs& args) {
     if (k.layout == camera::SamplePlan::pixel)
         row("resolution", fmt::format("{} x {} px", k.width, k.height));
     row("focus", fmt::format("{} m (sensor at z = {:.4f} mm)", k.focus_m, h.sensor_z_mm));
-    row("diaphragm", k.diaphragm_mm > 0.0 ? fmt::format("{} mm", k.diaphragm_mm)
-                                          : std::string("none"));
+    row("diaphragm",
+        k.diaphragm_mm > 0.0 ? fmt::format("{} mm", k.diaphragm_mm) : std::string("none"));
     row("samples per pixel", fmt::format("{}", k.spp));
     row("seed", fmt::format("{}", k.seed));
     switch (k.layout) {
@@ -55,10 +55,10 @@ int run_info(const InfoArgs& args) {
             for (const cache::SampleRange& p :
                  cache::sample_passes(k.spp, h.first_pass_samples, h.pass_growth))
                 passes += fmt::format("{}[{},{})", passes.empty() ? "" : " ", p.begin, p.end);
-            row("tiles", fmt::format("{} of {}x{} px", cache::tile_count(h), h.tile_size,
-                                     h.tile_size));
-            row("sample passes", fmt::format("{} (chunks of at most {} samples)", passes,
-                                             h.max_chunk_samples));
+            row("tiles",
+                fmt::format("{} of {}x{} px", cache::tile_count(h), h.tile_size, h.tile_size));
+            row("sample passes",
+                fmt::format("{} (chunks of at most {} samples)", passes, h.max_chunk_samples));
             break;
         }
         case camera::SamplePlan::radial:
@@ -71,12 +71,12 @@ int run_info(const InfoArgs& args) {
                                h.record_count, h.record_bytes));
     row("chunks", fmt::format("{}", h.chunk_count));
     const double raw = static_cast<double>(h.record_count) * h.record_bytes;
-    row("compression", fmt::format("zstd level {}, filter {}", h.codec_level,
-                                   cache::to_string(h.filter)));
-    row("size", fmt::format("{} bytes on disk, {} raw: {:.3f}x, {:.2f} bytes per ray",
-                            h.file_bytes, static_cast<std::uint64_t>(raw),
-                            raw / static_cast<double>(h.file_bytes),
-                            static_cast<double>(h.file_bytes) / static_cast<double>(h.record_count)));
+    row("compression",
+        fmt::format("zstd level {}, filter {}", h.codec_level, cache::to_string(h.filter)));
+    row("size",
+        fmt::format("{} bytes on disk, {} raw: {:.3f}x, {:.2f} bytes per ray", h.file_bytes,
+                    static_cast<std::uint64_t>(raw), raw / static_cast<double>(h.file_bytes),
+                    static_cast<double>(h.file_bytes) / static_cast<double>(h.record_count)));
     row("header checksum", "ok");
     row("index checksum", "ok");
 
@@ -105,11 +105,11 @@ int run_info(const InfoArgs& args) {
                                                   args.decompress ? ", all decompress" : "")
                                     : fmt::format("{} of {} FAIL", bad, r.chunks().size()));
     if (args.decompress && seconds > 0.0)
-        row("decompression", fmt::format("{:.1f} MB/s raw, {:.1f} M rays/s on one core (read + "
-                                         "checksum + zstd + unshuffle)",
-                                         static_cast<double>(raw_done) / seconds / 1e6,
-                                         static_cast<double>(raw_done) / cache::kRecordBytes /
-                                             seconds / 1e6));
+        row("decompression",
+            fmt::format("{:.1f} MB/s raw, {:.1f} M rays/s on one core (read + "
+                        "checksum + zstd + unshuffle)",
+                        static_cast<double>(raw_done) / seconds / 1e6,
+                        static_cast<double>(raw_done) / cache::kRecordBytes / seconds / 1e6));
     return bad == 0 ? 0 : 1;
 }
 
@@ -117,8 +117,8 @@ int run_info(const InfoArgs& args) {
 
 void add_info_command(CLI::App& app, int& exit_code) {
     auto args = std::make_shared<InfoArgs>();
-    CLI::App* cmd = app.add_subcommand(
-        "info", "What a lens cache holds, and whether every checksum verifies");
+    CLI::App* cmd =
+        app.add_subcommand("info", "What a lens cache holds, and whether every checksum verifies");
     cmd->add_option("cache", args->path, "Lens cache file (.lbc)")->required();
     cmd->add_flag("--decompress", args->decompress,
                   "Also decompress every chunk (one thread) and report the throughput");

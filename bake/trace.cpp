@@ -34,7 +34,9 @@ namespace lensbake::bake {
 
 namespace {
 
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+bool is_blank(char c) {
+    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
 
 // The whitespace-separated fields of a line.
 std::vector<std::string_view> fields_of(std::string_view line) {
@@ -68,8 +70,8 @@ tl::expected<optics::LensRay<double>, std::string> parse_ray(
     const std::vector<std::string_view>& fields) {
     static constexpr const char* kNames[6] = {"ox", "oy", "oz", "dx", "dy", "dz"};
     if (fields.size() != 6)
-        return tl::unexpected(fmt::format("expected 6 numbers (ox oy oz dx dy dz), got {}",
-                                          fields.size()));
+        return tl::unexpected(
+            fmt::format("expected 6 numbers (ox oy oz dx dy dz), got {}", fields.size()));
     double v[6];
     for (int k = 0; k < 6; ++k) {
         const auto x = parse_number(fields[k], kNames[k]);
@@ -147,25 +149,15 @@ public:
         if (order_.size() >= kChunk) flush();
     }
 
-    // Traces what is pending and writes it to stdout; false if stdout failed.
+    // Traces what is pending and writes it to stdout; false once a write to stdout failed.
     bool flush() {
         results_.resize(rays_.size());
         for (size_t begin = 0; begin < rays_.size(); begin += optics::kTraceBatch) {
             const int count =
                 static_cast<int>(std::min<size_t>(optics::kTraceBatch, rays_.size() - begin));
-            for (int l = 0; l < count; ++l) {
-                const auto& r = rays_[begin + l];
-                batch_.ox[l] = r.o.x, batch_.oy[l] = r.o.y, batch_.oz[l] = r.o.z;
-                batch_.dx[l] = r.d.x, batch_.dy[l] = r.d.y, batch_.dz[l] = r.d.z;
-            }
+            for (int l = 0; l < count; ++l) optics::set_lane(batch_, l, rays_[begin + l]);
             optics::trace_batch_to_object(lens_, batch_, count);
-            for (int l = 0; l < count; ++l) {
-                auto& out = results_[begin + l];
-                out.ray.o = {batch_.ox[l], batch_.oy[l], batch_.oz[l]};
-                out.ray.d = {batch_.dx[l], batch_.dy[l], batch_.dz[l]};
-                out.blocked_at = batch_.blocked_at[l];
-                out.reason = batch_.reason[l];
-            }
+            for (int l = 0; l < count; ++l) results_[begin + l] = optics::lane_result(batch_, l);
         }
         fmt::memory_buffer text;
         for (const int k : order_) {
@@ -185,8 +177,10 @@ public:
         }
         order_.clear();
         rays_.clear();
-        return std::fwrite(text.data(), 1, text.size(), stdout) == text.size();
+        ok_ = ok_ && std::fwrite(text.data(), 1, text.size(), stdout) == text.size();
+        return ok_;
     }
+    bool ok() const { return ok_; }
 
 private:
     static constexpr size_t kChunk = 8192;
@@ -196,6 +190,7 @@ private:
     std::vector<optics::LensRay<double>> rays_;
     std::vector<optics::TraceResult<double>> results_;
     optics::RayBatch batch_;
+    bool ok_ = true;
 };
 
 // Exit code: 0, or 1 when the lens could not be read, a line was malformed or output failed.
@@ -211,8 +206,7 @@ int run_trace(const std::string& lens_path) {
     std::string line;
     int line_number = 0;
     int bad_lines = 0;
-    bool output_ok = true;
-    while (output_ok && reader.next(line)) {
+    while (tracer.ok() && reader.next(line)) {
         ++line_number;
         const auto fields = fields_of(line);
         if (fields.empty() || fields[0].front() == '#') continue;
@@ -221,14 +215,14 @@ int run_trace(const std::string& lens_path) {
             tracer.add_ray(*ray);
         } else {
             // flush first, so that stderr and stdout stay in step when both go to a terminal
-            output_ok = tracer.flush();
+            tracer.flush();
             std::fflush(stdout);
             fmt::print(stderr, "bake trace: stdin:{}: {}\n", line_number, ray.error());
             tracer.add_error();
             ++bad_lines;
         }
     }
-    output_ok = output_ok && tracer.flush() && std::fflush(stdout) == 0;
+    const bool output_ok = tracer.flush() && std::fflush(stdout) == 0;
     if (reader.failed()) {
         fmt::print(stderr, "bake trace: stdin: read error: {}\n", std::strerror(errno));
         return 1;

@@ -55,9 +55,9 @@ inline glm::dvec2 disk_point(double r, double u1, double u2) {
 }
 
 // The lens's image circle, measured: the largest sensor radius (in steps of 0.25 mm) from which
-// at least one of a 24 x 24 grid of rays aimed over the rear aperture gets through. A lens's
-// nominal focal length says little about it (the reference designs are scaled from 100 mm and
-// cover 2 x 22 to 156 degrees), so it is traced rather than assumed.
+// at least one of a 24 x 24 grid of rays aimed over the rear aperture gets through. The focal
+// length alone says little about it (the reference designs cover half fields from 22 degrees,
+// the double Gauss, to 78, the fisheye), so it is traced rather than assumed.
 inline double image_circle_radius_mm(const optics::TraceLens<double>& lens, double sensor_z_mm,
                                      double rear_vertex_z_mm, double rear_semi_mm) {
     constexpr double kStepMm = 0.25;

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include "bench/lens_rays.h"
 #include "bench/lens_stress.h"
@@ -32,38 +32,43 @@ bool hard_failure(const bench::StressReport& r) {
 void print_report(const bench::StressReport& r, double seconds) {
     const auto& bulk = r.family[static_cast<int>(bench::Family::bulk)];
     fmt::print("\n== {} ({:.1f} s)\n", r.lens, seconds);
-    fmt::print("rays {}, passed {:.2f} %, NaN/Inf outputs {}, batched != scalar {}, axial rays "
-               "deviated {}\n",
-               r.rays(), 100.0 * static_cast<double>(r.passed()) / static_cast<double>(r.rays()),
-               r.non_finite, r.batch_mismatches, r.axial_deviated);
-    fmt::print("reversibility: worst {:.2e} mm; rays grazing a surface (|cos| < {:g}): {}, "
-               "worst {:.2e} mm\n",
-               r.worst_reversibility_mm(), bench::kGrazingCos, r.grazing(),
-               r.worst_reversibility_grazing_mm());
-    fmt::print("float vs double, bulk rays passed in both: position median {:.2e} max {:.2e} mm, "
-               "angle median {:.2e} max {:.2e} rad\n",
-               bulk.float_position_mm.median, bulk.float_position_mm.max,
-               bulk.float_angle_rad.median, bulk.float_angle_rad.max);
+    fmt::print(
+        "rays {}, passed {:.2f} %, NaN/Inf outputs {}, batched != scalar {}, axial rays "
+        "deviated {}\n",
+        r.rays(), 100.0 * static_cast<double>(r.passed()) / static_cast<double>(r.rays()),
+        r.non_finite, r.batch_mismatches, r.axial_deviated);
+    fmt::print(
+        "reversibility: worst {:.2e} mm; rays grazing a surface (|cos| < {:g}): {}, "
+        "worst {:.2e} mm\n",
+        r.worst_reversibility_mm(), bench::kGrazingCos, r.grazing(),
+        r.worst_reversibility_grazing_mm());
+    fmt::print(
+        "float vs double, bulk rays passed in both: position median {:.2e} max {:.2e} mm, "
+        "angle median {:.2e} max {:.2e} rad\n",
+        bulk.float_position_mm.median, bulk.float_position_mm.max, bulk.float_angle_rad.median,
+        bulk.float_angle_rad.max);
     fmt::print("rim pairs straddling a clip {}, near-TIR pairs {} (at {} surfaces)\n", r.rim_pairs,
                r.tir_pairs, r.tir_surfaces);
     if (r.flat_stop_rays > 0)
-        fmt::print("diaphragm as R = 1e9 sphere vs plane: {} rays, fate differs {}, max {:.2e} mm "
-                   "{:.2e} rad\n",
-                   r.flat_stop_rays, r.flat_stop_fate_differs, r.flat_stop_position_mm,
-                   r.flat_stop_angle_rad);
-    fmt::print("  {:<10} {:>9} {:>9} {:>6} {:>7} {:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} "
-               "{:>7}\n",
-               "family", "rays", "passed", "backw", "grazing", "r.blkd", "rev.mm", "rev.gr.mm",
-               "f.pos.med", "f.pos.max", "f.ang.med", "f.ang.max", "f.fate");
+        fmt::print(
+            "diaphragm as R = 1e9 sphere vs plane: {} rays, fate differs {}, max {:.2e} mm "
+            "{:.2e} rad\n",
+            r.flat_stop_rays, r.flat_stop_fate_differs, r.flat_stop_position_mm,
+            r.flat_stop_angle_rad);
+    fmt::print(
+        "  {:<10} {:>9} {:>9} {:>6} {:>7} {:>6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} "
+        "{:>7}\n",
+        "family", "rays", "passed", "backw", "grazing", "r.blkd", "rev.mm", "rev.gr.mm",
+        "f.pos.med", "f.pos.max", "f.ang.med", "f.ang.max", "f.fate");
     for (int k = 0; k < bench::kFamilies; ++k) {
         const auto& f = r.family[k];
-        fmt::print("  {:<10} {:>9} {:>9} {:>6} {:>7} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} "
-                   "{:>9.2e} {:>9.2e} {:>7}\n",
-                   bench::to_string(static_cast<bench::Family>(k)), f.rays, f.passed,
-                   f.leaves_backward, f.grazing, f.reversed_blocked, f.worst_reversibility_mm,
-                   f.worst_reversibility_grazing_mm, f.float_position_mm.median,
-                   f.float_position_mm.max, f.float_angle_rad.median, f.float_angle_rad.max,
-                   f.float_fate_differs);
+        fmt::print(
+            "  {:<10} {:>9} {:>9} {:>6} {:>7} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} "
+            "{:>9.2e} {:>9.2e} {:>7}\n",
+            bench::to_string(static_cast<bench::Family>(k)), f.rays, f.passed, f.leaves_backward,
+            f.grazing, f.reversed_blocked, f.worst_reversibility_mm,
+            f.worst_reversibility_grazing_mm, f.float_position_mm.median, f.float_position_mm.max,
+            f.float_angle_rad.median, f.float_angle_rad.max, f.float_fate_differs);
     }
     if (hard_failure(r)) fmt::print("FAILED\n");
 }
@@ -89,14 +94,16 @@ int main(int argc, char** argv) {
     std::vector<Job> jobs;
     const bool defaults = lens_files.empty();
     if (defaults)
-        for (const char* f : bench::kReferenceLenses) lens_files.push_back(bench::reference_lens_path(f));
+        for (const char* f : bench::kReferenceLenses)
+            lens_files.push_back(bench::reference_lens_path(f));
     for (const auto& file : lens_files) {
         auto lens = bench::load_with_setup(file);
         if (!lens) {
             fmt::print(stderr, "lens_stress: {}\n", lens.error());
             return 1;
         }
-        jobs.push_back({file.substr(file.rfind('/') + 1), std::move(lens->prescription), lens->setup});
+        jobs.push_back(
+            {file.substr(file.rfind('/') + 1), std::move(lens->prescription), lens->setup});
     }
     if (defaults)
         for (auto& l : bench::synthetic_lenses()) jobs.push_back({l.name, l.prescription, l.setup});
@@ -114,17 +121,18 @@ int main(int argc, char** argv) {
         failed = failed || hard_failure(reports.back());
     }
 
-    fmt::print("\n| lens | rays | passed | NaN/Inf | batch != scalar | worst reversibility (mm) | "
-               "float drift median / max (mm) | float drift median / max (rad) |\n");
+    fmt::print(
+        "\n| lens | rays | passed | NaN/Inf | batch != scalar | worst reversibility (mm) | "
+        "float drift median / max (mm) | float drift median / max (rad) |\n");
     fmt::print("|---|---|---|---|---|---|---|---|\n");
     for (const auto& r : reports) {
         const auto& bulk = r.family[static_cast<int>(bench::Family::bulk)];
-        fmt::print("| {} | {} | {:.1f} % | {} | {} | {:.1e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} |\n",
-                   r.lens, r.rays(),
-                   100.0 * static_cast<double>(r.passed()) / static_cast<double>(r.rays()),
-                   r.non_finite, r.batch_mismatches, r.worst_reversibility_mm(),
-                   bulk.float_position_mm.median, bulk.float_position_mm.max,
-                   bulk.float_angle_rad.median, bulk.float_angle_rad.max);
+        fmt::print(
+            "| {} | {} | {:.1f} % | {} | {} | {:.1e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} |\n",
+            r.lens, r.rays(),
+            100.0 * static_cast<double>(r.passed()) / static_cast<double>(r.rays()), r.non_finite,
+            r.batch_mismatches, r.worst_reversibility_mm(), bulk.float_position_mm.median,
+            bulk.float_position_mm.max, bulk.float_angle_rad.median, bulk.float_angle_rad.max);
     }
     return failed ? 1 : 0;
 }

@@ -53,11 +53,16 @@ enum class Family { bulk, axial, rim_bisect, rim_direct, near_tir };
 inline constexpr int kFamilies = 5;
 inline const char* to_string(Family f) {
     switch (f) {
-        case Family::bulk: return "bulk";
-        case Family::axial: return "axial";
-        case Family::rim_bisect: return "rim_bisect";
-        case Family::rim_direct: return "rim_direct";
-        case Family::near_tir: return "near_tir";
+        case Family::bulk:
+            return "bulk";
+        case Family::axial:
+            return "axial";
+        case Family::rim_bisect:
+            return "rim_bisect";
+        case Family::rim_direct:
+            return "rim_direct";
+        case Family::near_tir:
+            return "near_tir";
     }
     return "?";
 }
@@ -72,13 +77,13 @@ inline constexpr double kGrazingCos = 1e-3;
 
 struct FamilyReport {
     std::uint64_t rays = 0, passed = 0;
-    std::uint64_t leaves_backward = 0;       // passed, leaving with dz >= 0: not reversible
-                                             // (trace_to_image wants dz > 0)
-    std::uint64_t grazing = 0;               // passed, some |cos| at a surface < kGrazingCos
-    std::uint64_t reversed_blocked = 0;      // passed, but the reversed ray was blocked
-    double worst_reversibility_mm = 0.0;     // over the reversed rays that passed, not grazing
+    std::uint64_t leaves_backward = 0;            // passed, leaving with dz >= 0: not reversible
+                                                  // (trace_to_image wants dz > 0)
+    std::uint64_t grazing = 0;                    // passed, some |cos| at a surface < kGrazingCos
+    std::uint64_t reversed_blocked = 0;           // passed, but the reversed ray was blocked
+    double worst_reversibility_mm = 0.0;          // over the reversed rays that passed, not grazing
     double worst_reversibility_grazing_mm = 0.0;  // over the grazing ones
-    std::uint64_t float_fate_differs = 0;    // float passed/blocked (or where, why) differently
+    std::uint64_t float_fate_differs = 0;       // float passed/blocked (or where, why) differently
     Spread float_position_mm, float_angle_rad;  // over rays passed in both precisions
     std::vector<float> position_drift_mm, angle_drift_rad;  // raw, until finish()
 };
@@ -124,11 +129,19 @@ struct StressReport {
     }
 };
 
-namespace stress_detail {
-
 inline bool same_bits(double a, double b) {
     return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
 }
+
+// Two trace results are the same to the last bit: ray, blocking surface and reason.
+inline bool same_bits(const optics::TraceResult<double>& a, const optics::TraceResult<double>& b) {
+    return same_bits(a.ray.o.x, b.ray.o.x) && same_bits(a.ray.o.y, b.ray.o.y) &&
+           same_bits(a.ray.o.z, b.ray.o.z) && same_bits(a.ray.d.x, b.ray.d.x) &&
+           same_bits(a.ray.d.y, b.ray.d.y) && same_bits(a.ray.d.z, b.ray.d.z) &&
+           a.blocked_at == b.blocked_at && a.reason == b.reason;
+}
+
+namespace stress_detail {
 
 inline bool finite(const optics::LensRay<double>& r) {
     return std::isfinite(r.o.x) && std::isfinite(r.o.y) && std::isfinite(r.o.z) &&
@@ -152,8 +165,8 @@ inline double least_cos(const optics::TraceLens<double>& lens, const optics::Len
         const double c = s.curvature_per_mm;
         const glm::dvec3 normal = glm::normalize(
             glm::dvec3(c * path[k].x, c * path[k].y, c * (path[k].z - s.z_vertex_mm) - 1.0));
-        least = std::min({least, std::abs(glm::dot(d_in, normal)),
-                          std::abs(glm::dot(d_out, normal))});
+        least =
+            std::min({least, std::abs(glm::dot(d_in, normal)), std::abs(glm::dot(d_out, normal))});
     }
     return least;
 }
@@ -188,11 +201,7 @@ inline void check(const Lenses& lens, const std::vector<optics::LensRay<double>>
     for (size_t begin = 0; begin < rays.size(); begin += optics::kTraceBatch) {
         const int count =
             static_cast<int>(std::min<size_t>(optics::kTraceBatch, rays.size() - begin));
-        for (int l = 0; l < count; ++l) {
-            const auto& r = rays[begin + l];
-            batch.ox[l] = r.o.x, batch.oy[l] = r.o.y, batch.oz[l] = r.o.z;
-            batch.dx[l] = r.d.x, batch.dy[l] = r.d.y, batch.dz[l] = r.d.z;
-        }
+        for (int l = 0; l < count; ++l) optics::set_lane(batch, l, rays[begin + l]);
         optics::trace_batch_to_object(lens.d, batch, count);
         for (int l = 0; l < count; ++l) {
             const auto& start = rays[begin + l];
@@ -200,14 +209,7 @@ inline void check(const Lenses& lens, const std::vector<optics::LensRay<double>>
             const auto out = optics::trace_to_object(lens.d, start, &path);
             ++fr.rays;
             if (!finite(out.ray)) ++report.non_finite;
-            const bool same = same_bits(batch.ox[l], out.ray.o.x) &&
-                              same_bits(batch.oy[l], out.ray.o.y) &&
-                              same_bits(batch.oz[l], out.ray.o.z) &&
-                              same_bits(batch.dx[l], out.ray.d.x) &&
-                              same_bits(batch.dy[l], out.ray.d.y) &&
-                              same_bits(batch.dz[l], out.ray.d.z) &&
-                              batch.blocked_at[l] == out.blocked_at && batch.reason[l] == out.reason;
-            if (!same) ++report.batch_mismatches;
+            if (!same_bits(optics::lane_result(batch, l), out)) ++report.batch_mismatches;
 
             optics::LensRay<float> start_f;
             start_f.o = glm::vec3(start.o);
@@ -217,11 +219,11 @@ inline void check(const Lenses& lens, const std::vector<optics::LensRay<double>>
                 ++fr.float_fate_differs;
 
             if (family == Family::axial) {
-                const bool undeviated = out.passed() && out.ray.o.x == 0.0 && out.ray.o.y == 0.0 &&
-                                        out.ray.d.x == 0.0 && out.ray.d.y == 0.0 &&
-                                        std::abs(out.ray.d.z + 1.0) <= 4e-16 &&
-                                        std::abs(out.ray.o.z - lens.d.surfaces[0].z_vertex_mm) <=
-                                            1e-12;
+                const bool undeviated =
+                    out.passed() && out.ray.o.x == 0.0 && out.ray.o.y == 0.0 &&
+                    out.ray.d.x == 0.0 && out.ray.d.y == 0.0 &&
+                    std::abs(out.ray.d.z + 1.0) <= 4e-16 &&
+                    std::abs(out.ray.o.z - lens.d.surfaces[0].z_vertex_mm) <= 1e-12;
                 if (!undeviated) ++report.axial_deviated;
             }
             if (!out.passed()) continue;
@@ -284,8 +286,8 @@ inline StressReport run_stress(const std::string& name, const optics::Prescripti
     // --- axial ---------------------------------------------------------------------------
     {
         std::vector<optics::LensRay<double>> rays;
-        const std::uint32_t n = static_cast<std::uint32_t>(std::max<std::uint64_t>(
-            64, std::min<std::uint64_t>(options.rays / 1000, 10'000)));
+        const std::uint32_t n = static_cast<std::uint32_t>(
+            std::max<std::uint64_t>(64, std::min<std::uint64_t>(options.rays / 1000, 10'000)));
         for (std::uint32_t i = 0; i < n; ++i) {
             optics::LensRay<double> r;
             const double z = i == 0 ? s.sensor_z_mm
@@ -301,15 +303,17 @@ inline StressReport run_stress(const std::string& name, const optics::Prescripti
     // --- rim_bisect: 1-ulp pairs across pass/block boundaries of the full lens ------------
     {
         std::vector<optics::LensRay<double>> rays;
-        const std::uint32_t n = static_cast<std::uint32_t>(std::max<std::uint64_t>(
-            32, std::min<std::uint64_t>(options.rays / 2000, 20'000)));
+        const std::uint32_t n = static_cast<std::uint32_t>(
+            std::max<std::uint64_t>(32, std::min<std::uint64_t>(options.rays / 2000, 20'000)));
         for (std::uint32_t i = 0; i < n; ++i) {
-            const auto u = [&](std::uint32_t dim) { return uniform(seed, i, Family::rim_bisect, dim); };
+            const auto u = [&](std::uint32_t dim) {
+                return uniform(seed, i, Family::rim_bisect, dim);
+            };
             const glm::dvec2 film = disk_point(s.image_radius_mm, u(0), u(1));
             const glm::dvec2 a0 = disk_point(0.5 * s.rear_semi_aperture_mm, u(2), u(3));
             const double phi = 2.0 * std::numbers::pi * u(4);
-            const glm::dvec2 a1 = a0 + 2.0 * s.rear_semi_aperture_mm *
-                                           glm::dvec2(std::cos(phi), std::sin(phi));
+            const glm::dvec2 a1 =
+                a0 + 2.0 * s.rear_semi_aperture_mm * glm::dvec2(std::cos(phi), std::sin(phi));
             const auto ray_at = [&](double t) {
                 const glm::dvec2 aim = a0 + t * (a1 - a0);
                 optics::LensRay<double> r;
@@ -363,7 +367,8 @@ inline StressReport run_stress(const std::string& name, const optics::Prescripti
             // a pair straddles the rim when the outermost is clipped and the innermost not
             const auto inner = optics::trace_to_object(cut.d, rim_rays[rim_rays.size() - 5]);
             const auto outer = optics::trace_to_object(cut.d, rim_rays.back());
-            if (outer.reason == optics::Blocked::aperture && outer.blocked_at == static_cast<int>(k) &&
+            if (outer.reason == optics::Blocked::aperture &&
+                outer.blocked_at == static_cast<int>(k) &&
                 !(inner.blocked_at == static_cast<int>(k)))
                 ++report.rim_pairs;
         }
@@ -387,8 +392,8 @@ inline StressReport run_stress(const std::string& name, const optics::Prescripti
             const double c = ts.curvature_per_mm;
             const glm::dvec3 n_facing =
                 glm::normalize(glm::dvec3(-c * xy.x, -c * xy.y, 1.0 - c * z_rel));
-            const glm::dvec3 helper = std::abs(n_facing.x) < 0.9 ? glm::dvec3(1, 0, 0)
-                                                                 : glm::dvec3(0, 1, 0);
+            const glm::dvec3 helper =
+                std::abs(n_facing.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
             const glm::dvec3 e1 = glm::normalize(glm::cross(n_facing, helper));
             const glm::dvec3 e2 = glm::cross(n_facing, e1);
             const double psi = 2.0 * std::numbers::pi * u(2);
@@ -445,10 +450,10 @@ inline StressReport run_stress(const std::string& name, const optics::Prescripti
                 continue;
             }
             if (!planar.passed()) continue;
-            report.flat_stop_position_mm = std::max(report.flat_stop_position_mm,
-                                                    glm::length(curved.ray.o - planar.ray.o));
-            report.flat_stop_angle_rad = std::max(report.flat_stop_angle_rad,
-                                                  angle_between(curved.ray.d, planar.ray.d));
+            report.flat_stop_position_mm =
+                std::max(report.flat_stop_position_mm, glm::length(curved.ray.o - planar.ray.o));
+            report.flat_stop_angle_rad =
+                std::max(report.flat_stop_angle_rad, angle_between(curved.ray.d, planar.ray.d));
         }
     }
 
@@ -491,7 +496,7 @@ inline std::vector<SyntheticLens> synthetic_lenses() {
     {
         // a near-ball lens: both faces hemispheres with |R| just above the semi-aperture
         SyntheticLens l;
-        l.name = "synthetic: ball, |R| = a (1 + 1e-9)";
+        l.name = "synthetic: ball, R = +-a (1 + 1e-9)";
         const double a = 5.0, r = a * (1.0 + 1e-9);
         l.prescription.surfaces = {surface(0, 1, 1, 2 * a), surface(r, 2 * a + 0.001, 1.5, 2 * a),
                                    surface(-r, 0, 1, 2 * a)};

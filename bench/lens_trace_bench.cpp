@@ -53,13 +53,9 @@ std::unique_ptr<BenchLens> make_bench_lens(const std::string& file) {
     }
     b->passed_fraction = static_cast<double>(passed) / kRays;
     b->batches.resize(kRays / optics::kTraceBatch);
-    for (std::size_t i = 0; i < kRays; ++i) {
-        optics::RayBatch& batch = b->batches[i / optics::kTraceBatch];
-        const std::size_t l = i % optics::kTraceBatch;
-        batch.ox[l] = b->rays_d[i].o.x, batch.oy[l] = b->rays_d[i].o.y;
-        batch.oz[l] = b->rays_d[i].o.z, batch.dx[l] = b->rays_d[i].d.x;
-        batch.dy[l] = b->rays_d[i].d.y, batch.dz[l] = b->rays_d[i].d.z;
-    }
+    for (std::size_t i = 0; i < kRays; ++i)
+        optics::set_lane(b->batches[i / optics::kTraceBatch],
+                         static_cast<int>(i % optics::kTraceBatch), b->rays_d[i]);
     return b;
 }
 
@@ -117,8 +113,7 @@ int main(int argc, char** argv) {
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("scalar_float/" + b->name).c_str(), scalar_float, b.get())
             ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("batched_double/" + b->name).c_str(), batched_double,
-                                     b.get())
+        benchmark::RegisterBenchmark(("batched_double/" + b->name).c_str(), batched_double, b.get())
             ->Unit(benchmark::kMillisecond);
     }
     benchmark::Initialize(&argc, argv);

@@ -35,131 +35,96 @@ const char* error_name(RTCError code) {
     return "error";
 }
 
-// --- spheres: exact, as user geometry ---------------------------------------------------------
+// --- user geometry: exact spheres and infinite planes ------------------------------------------
+// Each kind gives bounds(record), hit(record, o, d, t_near, t_far) (t, or NaN for none) and
+// normal(record, p); one pair of intersect / occluded callbacks serves both.
 
-void sphere_bounds(const RTCBoundsFunctionArguments* args) {
-    const auto* spheres = static_cast<const SphereRecord*>(args->geometryUserPtr);
-    const SphereRecord& s = spheres[args->primID];
-    RTCBounds* b = args->bounds_o;
-    b->lower_x = s.center.x - s.radius;
-    b->lower_y = s.center.y - s.radius;
-    b->lower_z = s.center.z - s.radius;
-    b->upper_x = s.center.x + s.radius;
-    b->upper_y = s.center.y + s.radius;
-    b->upper_z = s.center.z + s.radius;
-}
+constexpr float kNoHit = std::numeric_limits<float>::quiet_NaN();
 
-// Nearest root of |o + t d - c| = r in (t_near, t_far); NaN when none. The formulation of
-// Haines et al., "Precision improvements for ray/sphere intersection" (Ray Tracing Gems 7):
-// the discriminant from the distance of the centre to the line, no cancellation in b^2 - ac.
-inline float sphere_hit(const SphereRecord& s, float ox, float oy, float oz, float dx, float dy,
-                        float dz, float t_near, float t_far) {
-    const float fx = ox - s.center.x, fy = oy - s.center.y, fz = oz - s.center.z;
-    const float a = dx * dx + dy * dy + dz * dz;
-    const float b = -(fx * dx + fy * dy + fz * dz);
-    const float k = b / a;  // closest approach of the line: o + k d
-    const float lx = fx + k * dx, ly = fy + k * dy, lz = fz + k * dz;
-    const float r2 = s.radius * s.radius;
-    const float discriminant = r2 - (lx * lx + ly * ly + lz * lz);
-    if (!(discriminant >= 0.0f)) return std::numeric_limits<float>::quiet_NaN();
-    const float c = fx * fx + fy * fy + fz * fz - r2;
-    const float q = b + std::copysign(std::sqrt(a * discriminant), b);
-    const float t0 = q != 0.0f ? c / q : 0.0f;
-    const float t1 = q / a;
-    const float t_lo = std::min(t0, t1), t_hi = std::max(t0, t1);
-    if (t_lo > t_near && t_lo < t_far) return t_lo;
-    if (t_hi > t_near && t_hi < t_far) return t_hi;
-    return std::numeric_limits<float>::quiet_NaN();
-}
-
-void sphere_intersect(const RTCIntersectFunctionNArguments* args) {
-    const auto* spheres = static_cast<const SphereRecord*>(args->geometryUserPtr);
-    const SphereRecord& s = spheres[args->primID];
-    const unsigned n = args->N;
-    RTCRayN* rays = RTCRayHitN_RayN(args->rayhit, n);
-    RTCHitN* hits = RTCRayHitN_HitN(args->rayhit, n);
-    for (unsigned i = 0; i < n; ++i) {
-        if (args->valid[i] != -1) continue;
-        const float ox = RTCRayN_org_x(rays, n, i), oy = RTCRayN_org_y(rays, n, i),
-                    oz = RTCRayN_org_z(rays, n, i);
-        const float dx = RTCRayN_dir_x(rays, n, i), dy = RTCRayN_dir_y(rays, n, i),
-                    dz = RTCRayN_dir_z(rays, n, i);
-        float& t_far = RTCRayN_tfar(rays, n, i);
-        const float t = sphere_hit(s, ox, oy, oz, dx, dy, dz, RTCRayN_tnear(rays, n, i), t_far);
-        if (!(t == t)) continue;
-        t_far = t;
-        RTCHitN_Ng_x(hits, n, i) = ox + t * dx - s.center.x;
-        RTCHitN_Ng_y(hits, n, i) = oy + t * dy - s.center.y;
-        RTCHitN_Ng_z(hits, n, i) = oz + t * dz - s.center.z;
-        RTCHitN_u(hits, n, i) = 0.0f;
-        RTCHitN_v(hits, n, i) = 0.0f;
-        RTCHitN_primID(hits, n, i) = args->primID;
-        RTCHitN_geomID(hits, n, i) = args->geomID;
-        RTCHitN_instID(hits, n, i, 0) = args->context->instID[0];
+struct SphereKind {
+    using Record = SphereRecord;
+    static RTCBounds bounds(const SphereRecord& s) {
+        return {s.center.x - s.radius, s.center.y - s.radius, s.center.z - s.radius, 0.0f,
+                s.center.x + s.radius, s.center.y + s.radius, s.center.z + s.radius, 0.0f};
     }
-}
-
-void sphere_occluded(const RTCOccludedFunctionNArguments* args) {
-    const auto* spheres = static_cast<const SphereRecord*>(args->geometryUserPtr);
-    const SphereRecord& s = spheres[args->primID];
-    const unsigned n = args->N;
-    RTCRayN* rays = args->ray;
-    for (unsigned i = 0; i < n; ++i) {
-        if (args->valid[i] != -1) continue;
-        float& t_far = RTCRayN_tfar(rays, n, i);
-        const float t = sphere_hit(s, RTCRayN_org_x(rays, n, i), RTCRayN_org_y(rays, n, i),
-                                   RTCRayN_org_z(rays, n, i), RTCRayN_dir_x(rays, n, i),
-                                   RTCRayN_dir_y(rays, n, i), RTCRayN_dir_z(rays, n, i),
-                                   RTCRayN_tnear(rays, n, i), t_far);
-        if (t == t) t_far = -std::numeric_limits<float>::infinity();
+    // Nearest root of |o + t d - c| = r in (t_near, t_far). The formulation of Haines et al.,
+    // "Precision improvements for ray/sphere intersection" (Ray Tracing Gems, ch. 7): the
+    // discriminant from the distance of the centre to the line, no cancellation in b^2 - ac.
+    static float hit(const SphereRecord& s, const glm::vec3& o, const glm::vec3& d, float t_near,
+                     float t_far) {
+        const glm::vec3 f = o - s.center;
+        const float a = glm::dot(d, d);
+        const float b = -glm::dot(f, d);
+        const glm::vec3 l = f + (b / a) * d;  // the line's closest approach to the centre
+        const float r2 = s.radius * s.radius;
+        const float discriminant = r2 - glm::dot(l, l);
+        if (!(discriminant >= 0.0f)) return kNoHit;
+        const float c = glm::dot(f, f) - r2;
+        const float q = b + std::copysign(std::sqrt(a * discriminant), b);
+        const float t0 = q != 0.0f ? c / q : 0.0f;
+        const float t1 = q / a;
+        const float t_lo = std::min(t0, t1), t_hi = std::max(t0, t1);
+        if (t_lo > t_near && t_lo < t_far) return t_lo;
+        if (t_hi > t_near && t_hi < t_far) return t_hi;
+        return kNoHit;
     }
-}
+    static glm::vec3 normal(const SphereRecord& s, const glm::vec3& p) { return p - s.center; }
+};
 
-// --- planes: exact, as user geometry ----------------------------------------------------------
-
-void plane_bounds(const RTCBoundsFunctionArguments* args) {
-    const auto* planes = static_cast<const PlaneRecord*>(args->geometryUserPtr);
-    const PlaneRecord& p = planes[args->primID];
+struct PlaneKind {
+    using Record = PlaneRecord;
     // a cube around the point, flat along an axis the plane is perpendicular to
-    float lo[3], hi[3];
-    for (int a = 0; a < 3; ++a) {
-        const bool flat = std::abs(p.normal[a]) == 1.0f;
-        lo[a] = p.point[a] - (flat ? 0.0f : kPlaneExtent_m);
-        hi[a] = p.point[a] + (flat ? 0.0f : kPlaneExtent_m);
+    static RTCBounds bounds(const PlaneRecord& p) {
+        float lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+            const float extent = std::abs(p.normal[a]) == 1.0f ? 0.0f : kPlaneExtent_m;
+            lo[a] = p.point[a] - extent;
+            hi[a] = p.point[a] + extent;
+        }
+        return {lo[0], lo[1], lo[2], 0.0f, hi[0], hi[1], hi[2], 0.0f};
     }
-    RTCBounds* b = args->bounds_o;
-    b->lower_x = lo[0], b->lower_y = lo[1], b->lower_z = lo[2];
-    b->upper_x = hi[0], b->upper_y = hi[1], b->upper_z = hi[2];
+    static float hit(const PlaneRecord& p, const glm::vec3& o, const glm::vec3& d, float t_near,
+                     float t_far) {
+        const float denom = glm::dot(p.normal, d);
+        if (denom == 0.0f) return kNoHit;
+        const float t = glm::dot(p.normal, p.point - o) / denom;
+        return t > t_near && t < t_far ? t : kNoHit;
+    }
+    static glm::vec3 normal(const PlaneRecord& p, const glm::vec3&) { return p.normal; }
+};
+
+template <class Kind>
+void user_bounds(const RTCBoundsFunctionArguments* args) {
+    const auto* records = static_cast<const typename Kind::Record*>(args->geometryUserPtr);
+    *args->bounds_o = Kind::bounds(records[args->primID]);
 }
 
-inline float plane_hit(const PlaneRecord& p, float ox, float oy, float oz, float dx, float dy,
-                       float dz, float t_near, float t_far) {
-    const float denom = p.normal.x * dx + p.normal.y * dy + p.normal.z * dz;
-    if (denom == 0.0f) return std::numeric_limits<float>::quiet_NaN();
-    const float t = (p.normal.x * (p.point.x - ox) + p.normal.y * (p.point.y - oy) +
-                     p.normal.z * (p.point.z - oz)) /
-                    denom;
-    return t > t_near && t < t_far ? t : std::numeric_limits<float>::quiet_NaN();
+// Ray i of an N-wide Embree ray (N = 1 for single rays, up to 16 for packets).
+inline glm::vec3 origin(RTCRayN* rays, unsigned n, unsigned i) {
+    return {RTCRayN_org_x(rays, n, i), RTCRayN_org_y(rays, n, i), RTCRayN_org_z(rays, n, i)};
+}
+inline glm::vec3 direction(RTCRayN* rays, unsigned n, unsigned i) {
+    return {RTCRayN_dir_x(rays, n, i), RTCRayN_dir_y(rays, n, i), RTCRayN_dir_z(rays, n, i)};
 }
 
-void plane_intersect(const RTCIntersectFunctionNArguments* args) {
-    const auto* planes = static_cast<const PlaneRecord*>(args->geometryUserPtr);
-    const PlaneRecord& p = planes[args->primID];
+template <class Kind>
+void user_intersect(const RTCIntersectFunctionNArguments* args) {
+    const auto& record =
+        static_cast<const typename Kind::Record*>(args->geometryUserPtr)[args->primID];
     const unsigned n = args->N;
     RTCRayN* rays = RTCRayHitN_RayN(args->rayhit, n);
     RTCHitN* hits = RTCRayHitN_HitN(args->rayhit, n);
     for (unsigned i = 0; i < n; ++i) {
         if (args->valid[i] != -1) continue;
+        const glm::vec3 o = origin(rays, n, i), d = direction(rays, n, i);
         float& t_far = RTCRayN_tfar(rays, n, i);
-        const float t = plane_hit(p, RTCRayN_org_x(rays, n, i), RTCRayN_org_y(rays, n, i),
-                                  RTCRayN_org_z(rays, n, i), RTCRayN_dir_x(rays, n, i),
-                                  RTCRayN_dir_y(rays, n, i), RTCRayN_dir_z(rays, n, i),
-                                  RTCRayN_tnear(rays, n, i), t_far);
+        const float t = Kind::hit(record, o, d, RTCRayN_tnear(rays, n, i), t_far);
         if (!(t == t)) continue;
         t_far = t;
-        RTCHitN_Ng_x(hits, n, i) = p.normal.x;
-        RTCHitN_Ng_y(hits, n, i) = p.normal.y;
-        RTCHitN_Ng_z(hits, n, i) = p.normal.z;
+        const glm::vec3 ng = Kind::normal(record, o + t * d);
+        RTCHitN_Ng_x(hits, n, i) = ng.x;
+        RTCHitN_Ng_y(hits, n, i) = ng.y;
+        RTCHitN_Ng_z(hits, n, i) = ng.z;
         RTCHitN_u(hits, n, i) = 0.0f;
         RTCHitN_v(hits, n, i) = 0.0f;
         RTCHitN_primID(hits, n, i) = args->primID;
@@ -168,31 +133,42 @@ void plane_intersect(const RTCIntersectFunctionNArguments* args) {
     }
 }
 
-void plane_occluded(const RTCOccludedFunctionNArguments* args) {
-    const auto* planes = static_cast<const PlaneRecord*>(args->geometryUserPtr);
-    const PlaneRecord& p = planes[args->primID];
+template <class Kind>
+void user_occluded(const RTCOccludedFunctionNArguments* args) {
+    const auto& record =
+        static_cast<const typename Kind::Record*>(args->geometryUserPtr)[args->primID];
     const unsigned n = args->N;
     RTCRayN* rays = args->ray;
     for (unsigned i = 0; i < n; ++i) {
         if (args->valid[i] != -1) continue;
         float& t_far = RTCRayN_tfar(rays, n, i);
-        const float t = plane_hit(p, RTCRayN_org_x(rays, n, i), RTCRayN_org_y(rays, n, i),
-                                  RTCRayN_org_z(rays, n, i), RTCRayN_dir_x(rays, n, i),
-                                  RTCRayN_dir_y(rays, n, i), RTCRayN_dir_z(rays, n, i),
+        const float t = Kind::hit(record, origin(rays, n, i), direction(rays, n, i),
                                   RTCRayN_tnear(rays, n, i), t_far);
         if (t == t) t_far = -std::numeric_limits<float>::infinity();
     }
 }
 
-RTCGeometry user_geometry(RTCDevice device, unsigned count, void* records, RTCBoundsFunction bounds,
-                          RTCIntersectFunctionN intersect, RTCOccludedFunctionN occluded) {
+// One user geometry with a primitive per record (records must stay where they are).
+template <class Kind>
+void attach_user_geometry(RTCDevice device, RTCScene scene, unsigned geom_id,
+                          std::vector<typename Kind::Record>& records) {
+    if (records.empty()) return;
     RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
-    rtcSetGeometryUserPrimitiveCount(g, count);
-    rtcSetGeometryUserData(g, records);
-    rtcSetGeometryBoundsFunction(g, bounds, nullptr);
-    rtcSetGeometryIntersectFunction(g, intersect);
-    rtcSetGeometryOccludedFunction(g, occluded);
-    return g;
+    rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(records.size()));
+    rtcSetGeometryUserData(g, records.data());
+    rtcSetGeometryBoundsFunction(g, user_bounds<Kind>, nullptr);
+    rtcSetGeometryIntersectFunction(g, user_intersect<Kind>);
+    rtcSetGeometryOccludedFunction(g, user_occluded<Kind>);
+    rtcCommitGeometry(g);
+    rtcAttachGeometryByID(scene, g, geom_id);
+    rtcReleaseGeometry(g);
+}
+
+QuadRecord quad_record(const glm::dvec3& corner, const glm::dvec3& edge_u, const glm::dvec3& edge_v,
+                       int material, int light) {
+    return {glm::vec3(corner), glm::vec3(edge_u),
+            glm::vec3(edge_v), glm::vec3(glm::normalize(glm::cross(edge_u, edge_v))),
+            material,          light};
 }
 
 }  // namespace
@@ -234,9 +210,7 @@ tl::expected<std::unique_ptr<EmbreeScene>, std::string> EmbreeScene::build(const
             es->spheres.push_back(
                 {glm::vec3(s->center), static_cast<float>(s->radius), s->material, -1});
         } else if (const auto* q = std::get_if<QuadShape>(&shape)) {
-            es->quads.push_back({glm::vec3(q->corner), glm::vec3(q->edge_u), glm::vec3(q->edge_v),
-                                 glm::vec3(glm::normalize(glm::cross(q->edge_u, q->edge_v))),
-                                 q->material, -1});
+            es->quads.push_back(quad_record(q->corner, q->edge_u, q->edge_v, q->material, -1));
         } else if (const auto* p = std::get_if<PlaneShape>(&shape)) {
             es->planes.push_back({glm::vec3(p->point), glm::vec3(p->normal), p->material});
         }
@@ -246,21 +220,12 @@ tl::expected<std::unique_ptr<EmbreeScene>, std::string> EmbreeScene::build(const
         if (const auto* s = std::get_if<SphereLight>(&scene.lights[i])) {
             es->spheres.push_back({glm::vec3(s->center), static_cast<float>(s->radius), -1, light});
         } else if (const auto* q = std::get_if<QuadLight>(&scene.lights[i])) {
-            es->quads.push_back({glm::vec3(q->corner), glm::vec3(q->edge_u), glm::vec3(q->edge_v),
-                                 glm::vec3(glm::normalize(glm::cross(q->edge_u, q->edge_v))), -1,
-                                 light});
+            es->quads.push_back(quad_record(q->corner, q->edge_u, q->edge_v, -1, light));
         }
     }
 
     RTCDevice device = es->device_;
-    if (!es->spheres.empty()) {
-        RTCGeometry g =
-            user_geometry(device, static_cast<unsigned>(es->spheres.size()), es->spheres.data(),
-                          sphere_bounds, sphere_intersect, sphere_occluded);
-        rtcCommitGeometry(g);
-        rtcAttachGeometryByID(es->scene_, g, kSphereGeometry);
-        rtcReleaseGeometry(g);
-    }
+    attach_user_geometry<SphereKind>(device, es->scene_, kSphereGeometry, es->spheres);
     if (!es->quads.empty()) {
         RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_QUAD);
         auto* vertices = static_cast<float*>(
@@ -282,14 +247,7 @@ tl::expected<std::unique_ptr<EmbreeScene>, std::string> EmbreeScene::build(const
         rtcAttachGeometryByID(es->scene_, g, kQuadGeometry);
         rtcReleaseGeometry(g);
     }
-    if (!es->planes.empty()) {
-        RTCGeometry g =
-            user_geometry(device, static_cast<unsigned>(es->planes.size()), es->planes.data(),
-                          plane_bounds, plane_intersect, plane_occluded);
-        rtcCommitGeometry(g);
-        rtcAttachGeometryByID(es->scene_, g, kPlaneGeometry);
-        rtcReleaseGeometry(g);
-    }
+    attach_user_geometry<PlaneKind>(device, es->scene_, kPlaneGeometry, es->planes);
 
     // Meshes: one triangle scene per OBJ file, instanced once per shape that uses it.
     for (const TriangleMesh& mesh : scene.meshes) {

@@ -7,7 +7,7 @@
 // | 0        | user (exact spheres)       | sphere shapes, then sphere lights            |
 // | 1        | quads                      | quad shapes, then quad lights                |
 // | 2        | user (infinite planes)     | plane shapes                                 |
-// | 3 + k    | instance                   | mesh shape k; each OBJ file is one triangle   |
+// | 3 + k    | instance                   | mesh shape k; each OBJ file is one triangle  |
 // |          |                            | scene, built once and instanced              |
 // Empty kinds are left out. Every device error (the error callback is set right after the
 // device is created) is collected; build() and errors() report them.

@@ -94,7 +94,9 @@ int run(int argc, char** argv) {
     if (focus_m) cam.focus_m = *focus_m;
     if (aperture_mm) cam.aperture_mm = *aperture_mm, cam.fstop.reset();
     if (fstop) cam.fstop = *fstop, cam.aperture_mm.reset();
-    if (cam.type == camera::CameraType::realistic) cam.focal_length_mm.reset();
+    // a lens from the command line, or a realistic camera, fixes the focal length
+    if (!lens_path.empty() || cam.type == camera::CameraType::realistic)
+        cam.focal_length_mm.reset();
 
     if (out_path.empty()) out_path = fmt::format("out/{}.png", scene.name);
     const std::string ext = lowercase_extension(out_path);
@@ -139,7 +141,7 @@ int run(int argc, char** argv) {
             : std::string("n/a");
     fmt::print("render: wrote {}\n", out_path);
     fmt::print(
-        "render: {} {}x{} {} spp | {} ({}) | cache: none | {} threads | {:.2f} s "
+        "render: {} {}x{} {} spp | {} ({}) | cache: none | threads {} | {:.2f} s "
         "(camera {:.2f} s, scene {:.2f} s, tracing {:.2f} s) | {} camera rays, {} rays, "
         "{:.2f} M rays/s | lens blocked {}\n",
         scene.name, film.width, film.height, film.spp, camera->mode, camera->description, s.threads,

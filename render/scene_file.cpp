@@ -2,10 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <map>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -260,33 +258,25 @@ struct Reader {
     }
 };
 
-}  // namespace
-
-tl::expected<Scene, std::string> parse_scene(std::string_view text, const std::string& file) {
-    auto parsed = camera::parse_json(text, file);
-    if (!parsed) return tl::unexpected(parsed.error());
-    const json& root = *parsed;
-
+// The scene of a parsed file.
+tl::expected<Scene, std::string> read_scene(const json& root, const std::string& file) {
     Reader r;
     r.scene.file = file;
     r.scene.name = std::filesystem::path(file).stem().string();
-    r.dir = std::filesystem::path(file).parent_path().string();
-    if (r.dir.empty()) r.dir = ".";
+    r.dir = camera::scene_folder(file);
 
-    JsonFields top(root, file, "");
-    top.string("description", "");
-    if (!top.valid()) return tl::unexpected(top.finish().error());
-    if (!top.get("camera")) top.fail("camera", "missing (every scene needs a camera block)");
     // Unknown top-level keys first: a misspelt block name would otherwise go unnoticed.
-    for (const char* key : {"film", "render", "materials", "shapes", "lights"}) top.get(key);
+    JsonFields top(root, file, "");
+    for (const char* key :
+         {"description", "camera", "film", "render", "materials", "shapes", "lights"})
+        top.get(key);
     if (auto known = top.finish(); !known) return tl::unexpected(known.error());
+    top.string("description", "");
 
-    JsonFields camera_fields = top.object("camera");
-    r.scene.camera = camera::read_camera_config(camera_fields, r.dir);
-    if (!r.set_error(camera_fields.finish())) return tl::unexpected(r.error);
-    JsonFields film_fields = top.object("film");
-    r.scene.film = camera::read_film_config(film_fields);
-    if (!r.set_error(film_fields.finish())) return tl::unexpected(r.error);
+    auto camera_film = camera::read_camera_film(root, file);
+    if (!camera_film) return tl::unexpected(camera_film.error());
+    r.scene.camera = camera_film->camera;
+    r.scene.film = camera_film->film;
     JsonFields render_fields = top.object("render");
     r.scene.render.max_depth = render_fields.integer("max_depth", r.scene.render.max_depth, 0, 64);
     if (!r.set_error(render_fields.finish())) return tl::unexpected(r.error);
@@ -299,17 +289,21 @@ tl::expected<Scene, std::string> parse_scene(std::string_view text, const std::s
     r.read_lights(top);
     if (!r.error.empty()) return tl::unexpected(r.error);
     if (!r.set_error(top.finish())) return tl::unexpected(r.error);
-    if (auto checked = camera::check_camera_film(r.scene.camera, r.scene.film, file); !checked)
-        return tl::unexpected(checked.error());
     return std::move(r.scene);
 }
 
+}  // namespace
+
+tl::expected<Scene, std::string> parse_scene(std::string_view text, const std::string& file) {
+    auto parsed = camera::parse_json(text, file);
+    if (!parsed) return tl::unexpected(parsed.error());
+    return read_scene(*parsed, file);
+}
+
 tl::expected<Scene, std::string> load_scene(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return tl::unexpected(fmt::format("{}: cannot open the scene file", path));
-    std::ostringstream text;
-    text << in.rdbuf();
-    return parse_scene(text.str(), path);
+    auto parsed = camera::load_json(path);
+    if (!parsed) return tl::unexpected(parsed.error());
+    return read_scene(*parsed, path);
 }
 
 }  // namespace lensbake::render

@@ -5,14 +5,14 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
 #include <fmt/format.h>
+#include <catch2/catch.hpp>
 
 #include "common/cache/format.h"
 #include "common/cache/key.h"
 #include "common/camera/live_lens.h"
-#include "common/optics/paraxial.h"
 #include "common/optics/lens_file.h"
+#include "common/optics/paraxial.h"
 
 using namespace lensbake;
 
@@ -66,7 +66,8 @@ TEST_CASE("cache format: sample passes grow 4x from 16 and stop at spp", "[cache
 
 TEST_CASE("cache format: pixel chunks are tiles x passes, long passes cut at 256", "[cache]") {
     // 40 x 20 px: tiles of 16 -> 3 x 2 tiles, the last column 8 wide, the last row 4 high
-    const cache::CacheHeader h = cache::make_header(pixel_key(40, 20, 600), cache::RecordFilter::shuffle32, 3, 0.0);
+    const cache::CacheHeader h =
+        cache::make_header(pixel_key(40, 20, 600), cache::RecordFilter::shuffle32, 3, 0.0);
     // ranges: [0,16) [16,64) [64,256) [256,512) [512,600)
     const auto chunks = cache::plan_chunks(h);
     REQUIRE(chunks.size() == 6 * 5);
@@ -108,7 +109,8 @@ TEST_CASE("cache format: radial chunks are ranges of about 1 MiB of bins", "[cac
 }
 
 TEST_CASE("cache format: header fields sit at the documented offsets", "[cache]") {
-    cache::CacheHeader h = cache::make_header(pixel_key(64, 48, 80), cache::RecordFilter::shuffle32, 3, 51.5);
+    cache::CacheHeader h =
+        cache::make_header(pixel_key(64, 48, 80), cache::RecordFilter::shuffle32, 3, 51.5);
     h.index_checksum = 0xabcdef;
     h.file_bytes = 123456;
     const auto bytes = cache::encode_header(h);
@@ -134,7 +136,8 @@ TEST_CASE("cache format: header fields sit at the documented offsets", "[cache]"
     CHECK(u64_at(bytes, 240) == 512);
     CHECK(u64_at(bytes, 256) == 0xabcdef);
     CHECK(u64_at(bytes, 264) == 123456);
-    const std::span<const std::uint8_t, cache::kHeaderBytes> span(bytes.data(), cache::kHeaderBytes);
+    const std::span<const std::uint8_t, cache::kHeaderBytes> span(bytes.data(),
+                                                                  cache::kHeaderBytes);
     CHECK(u64_at(bytes, 504) == cache::computed_header_checksum(span));
 
     const cache::CacheHeader back = cache::decode_header(span);
@@ -161,8 +164,8 @@ TEST_CASE("cache format: the index round-trips", "[cache]") {
     }
     const auto bytes = cache::encode_index(chunks);
     REQUIRE(bytes.size() == 3 * cache::kIndexEntryBytes);
-    CHECK(u64_at(bytes, 48 + 0) == 1001);   // entry 1 offset
-    CHECK(u32_at(bytes, 48 + 32) == 16);    // entry 1 sample_begin
+    CHECK(u64_at(bytes, 48 + 0) == 1001);  // entry 1 offset
+    CHECK(u32_at(bytes, 48 + 32) == 16);   // entry 1 sample_begin
     CHECK(u64_at(bytes, 48 + 40) == 0xfeedull << 1);
     const auto back = cache::decode_index(bytes);
     REQUIRE(back.size() == 3);

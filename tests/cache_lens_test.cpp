@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
 #include <fmt/format.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <catch2/catch.hpp>
 
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
@@ -35,13 +35,22 @@ std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
 
+// A folder of this process's own, removed when the process exits.
+struct TempDir {
+    fs::path path;
+    TempDir()
+        : path(fs::temp_directory_path() / fmt::format("lensbake-cache-lens-{}", ::getpid())) {
+        fs::create_directories(path);
+    }
+    ~TempDir() {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+};
+
 fs::path temp_dir() {
-    static const fs::path dir = [] {
-        fs::path d = fs::temp_directory_path() / fmt::format("lensbake-cache-lens-{}", ::getpid());
-        fs::create_directories(d);
-        return d;
-    }();
-    return dir;
+    static const TempDir dir;
+    return dir.path;
 }
 
 // 40 x 24 px (not a multiple of the tile size in x) on a 20 x 12 mm sensor: 3 x 2 tiles.
@@ -116,7 +125,8 @@ std::vector<std::uint8_t> read_bytes(const fs::path& p) {
 
 void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& bytes) {
     std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
 }
 
 }  // namespace
@@ -209,7 +219,8 @@ TEST_CASE("radial plan: a bundle entry is a pure function of seed, bin and entry
         if (r.weight > 0.0f) CHECK(r.d.z < 0.0f);
 }
 
-TEST_CASE("radial plan: a rotated entry is the lens's ray from the rotated sensor point", "[cache]") {
+TEST_CASE("radial plan: a rotated entry is the lens's ray from the rotated sensor point",
+          "[cache]") {
     // Trace each radial ray back through the lens (object -> sensor): it must land on the
     // sensor plane at radius r_b and at the azimuth of the jittered sensor point.
     const camera::LiveLens& lens = live_lens();
@@ -222,7 +233,8 @@ TEST_CASE("radial plan: a rotated entry is the lens's ray from the rotated senso
             camera::live_radial_rays(radial, x, y, 0, 32, rays.data());
             for (std::uint32_t k = 0; k < 32; ++k) {
                 if (rays[k].weight == 0.0f) continue;
-                const camera::RadialSample s = camera::radial_sample(lens.setup, plan, kSeed, x, y, k);
+                const camera::RadialSample s =
+                    camera::radial_sample(lens.setup, plan, kSeed, x, y, k);
                 const glm::dvec3 o(rays[k].o_mm), d(rays[k].d);
                 optics::LensRay<double> back{o + 10.0 * d, -d};
                 const auto hit = optics::trace_to_image(lens.trace_lens, back);
@@ -236,6 +248,37 @@ TEST_CASE("radial plan: a rotated entry is the lens's ray from the rotated senso
             }
         }
     CHECK(checked > 300);
+}
+
+TEST_CASE("radial plan: its sensor points are live_lens_rays's, snapped to the bin", "[cache]") {
+    // Trace live pixel-plan rays back to the sensor: the point they start from is the jittered
+    // sensor point of (pixel, sample); the radial plan's sample must have that point's azimuth
+    // and a bin whose centre is within half a bin width of its radius.
+    const camera::LiveLens& lens = live_lens();
+    const camera::RadialPlan plan = camera::make_radial_plan(lens.setup, kSpp);
+    int checked = 0;
+    for (int y : {1, 11, 22})
+        for (int x : {3, 19, 36}) {
+            std::vector<camera::CameraRay> rays(32);
+            camera::live_lens_rays(lens, kSeed, x, y, 0, 32, rays.data());
+            for (std::uint32_t k = 0; k < 32; ++k) {
+                if (rays[k].weight == 0.0f) continue;
+                const glm::dvec3 o(rays[k].o_mm), d(rays[k].d);
+                const auto hit = optics::trace_to_image(lens.trace_lens, {o + 10.0 * d, -d});
+                REQUIRE(hit.passed());
+                const double t = (lens.sensor_z_mm - hit.ray.o.z) / hit.ray.d.z;
+                const glm::dvec3 p = hit.ray.o + t * hit.ray.d;
+                const double r = std::hypot(p.x, p.y);
+                const camera::RadialSample s =
+                    camera::radial_sample(lens.setup, plan, kSeed, x, y, k);
+                CHECK(std::abs(r - camera::radial_bin_centre_mm(plan, s.bin)) <
+                      0.5 * plan.bin_width_mm + 2e-4);
+                CHECK(p.x == Approx(r * s.cos_phi).margin(2e-4));
+                CHECK(p.y == Approx(r * s.sin_phi).margin(2e-4));
+                ++checked;
+            }
+        }
+    CHECK(checked > 200);
 }
 
 TEST_CASE("radial plan: exposure matches the pixel plan", "[cache]") {
@@ -301,7 +344,8 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
     const auto plan = camera::SamplePlan::radial;
 
     SECTION("off") {
-        const auto c = camera::choose_lens_cache("off", live_lens(), kSpp, kSeed, plan, {}, dir.string());
+        const auto c =
+            camera::choose_lens_cache("off", live_lens(), kSpp, kSeed, plan, {}, dir.string());
         CHECK_FALSE(c.cache);
         CHECK(c.message.empty());
         CHECK(c.summary == "off (live)");
@@ -309,7 +353,8 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
     SECTION("auto without a cache: names the file and the bake command") {
         fs::remove_all(dir);
         fs::create_directories(dir);
-        const auto c = camera::choose_lens_cache("auto", live_lens(), kSpp, kSeed, plan, {}, dir.string());
+        const auto c =
+            camera::choose_lens_cache("auto", live_lens(), kSpp, kSeed, plan, {}, dir.string());
         CHECK_FALSE(c.cache);
         CHECK(c.summary == "none (live)");
         const auto key = cache::make_cache_key(live_lens(), kSpp, kSeed, plan);
@@ -325,7 +370,8 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
         const auto key = cache::make_cache_key(live_lens(), kSpp, kSeed, plan);
         fs::copy_file(radial_cache(), dir / cache::cache_file_name(*key),
                       fs::copy_options::overwrite_existing);
-        const auto c = camera::choose_lens_cache("auto", live_lens(), kSpp, kSeed, plan, {}, dir.string());
+        const auto c =
+            camera::choose_lens_cache("auto", live_lens(), kSpp, kSeed, plan, {}, dir.string());
         REQUIRE(c.cache);
         CHECK(c.message.empty());
         CHECK(c.summary == "radial cache " + (dir / cache::cache_file_name(*key)).string());
@@ -333,8 +379,8 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
     SECTION("a file for another camera is rejected with the reason") {
         auto other = camera::make_live_lens(small_setup(3.0));
         REQUIRE(other);
-        const auto c = camera::choose_lens_cache(radial_cache().string(), *other, kSpp, kSeed,
-                                                 plan, {}, dir.string());
+        const auto c = camera::choose_lens_cache(radial_cache().string(), *other, kSpp, kSeed, plan,
+                                                 {}, dir.string());
         CHECK_FALSE(c.cache);
         CHECK(c.summary == "rejected (live)");
         CHECK(c.message.find("cache is for focus 2 m, the camera wants 3 m") != std::string::npos);
@@ -344,8 +390,8 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
     SECTION("a broken file is rejected with the reader's message") {
         const fs::path empty = dir / "empty.lbc";
         write_bytes(empty, {});
-        const auto c = camera::choose_lens_cache(empty.string(), live_lens(), kSpp, kSeed, plan,
-                                                 {}, dir.string());
+        const auto c = camera::choose_lens_cache(empty.string(), live_lens(), kSpp, kSeed, plan, {},
+                                                 dir.string());
         CHECK_FALSE(c.cache);
         CHECK(c.message.find("empty file") != std::string::npos);
     }

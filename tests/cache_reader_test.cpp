@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include <catch2/catch.hpp>
 #include <fmt/format.h>
+#include <catch2/catch.hpp>
 
 #include "common/cache/format.h"
 #include "common/cache/key.h"
@@ -27,13 +27,22 @@ std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
 
+// A folder of this process's own, removed when the process exits.
+struct TempDir {
+    fs::path path;
+    TempDir()
+        : path(fs::temp_directory_path() / fmt::format("lensbake-cache-reader-{}", ::getpid())) {
+        fs::create_directories(path);
+    }
+    ~TempDir() {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+};
+
 fs::path temp_dir() {
-    static const fs::path dir = [] {
-        fs::path d = fs::temp_directory_path() / fmt::format("lensbake-cache-reader-{}", ::getpid());
-        fs::create_directories(d);
-        return d;
-    }();
-    return dir;
+    static const TempDir dir;
+    return dir.path;
 }
 
 camera::LensSetup small_setup(double focus_m = 2.0, const char* lens = "double-gauss-50mm.lens") {
@@ -57,7 +66,8 @@ std::vector<std::uint8_t> read_bytes(const fs::path& p) {
 
 void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& bytes) {
     std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
 }
 
 // A good small pixel cache (48 x 32 px, 20 spp: 6 tiles x 2 passes = 12 chunks), baked once.
@@ -208,7 +218,8 @@ TEST_CASE("cache reader: a cache for another lens or focus is a key mismatch", "
         REQUIRE(w);
         const auto why = cache::key_mismatch(k, *w);
         REQUIRE(why);
-        CHECK(*why == "cache is for lens double-gauss-50mm, the camera wants lens double-gauss-100mm");
+        CHECK(*why ==
+              "cache is for lens double-gauss-50mm, the camera wants lens double-gauss-100mm");
     }
     {
         const auto w = cache::make_cache_key(live_lens(), 20, 4, camera::SamplePlan::pixel);
@@ -226,6 +237,11 @@ TEST_CASE("cache writer: writes to <path>.tmp-<pid>, renames only when complete"
     fs::remove(path);
     const auto key = cache::make_cache_key(live_lens(), 20, 3, camera::SamplePlan::pixel);
     REQUIRE(key);
+    // leftovers: of a killed bake (no such process: removed) and of a running one (pid 1: kept)
+    const fs::path stale = path.string() + ".tmp-999999999";
+    const fs::path running = path.string() + ".tmp-1";
+    write_bytes(stale, {1, 2, 3});
+    write_bytes(running, {1, 2, 3});
 
     // while baking: no file at the path; the temporary one does not read as a cache
     int calls = 0;
@@ -249,6 +265,9 @@ TEST_CASE("cache writer: writes to <path>.tmp-<pid>, renames only when complete"
     CHECK(mid_bake_error.find("not a lens cache") != std::string::npos);
     CHECK(fs::exists(path));
     CHECK_FALSE(fs::exists(temp));
+    CHECK_FALSE(fs::exists(stale));
+    CHECK(fs::exists(running));
+    fs::remove(running);
     CHECK(baked->file_bytes == fs::file_size(path));
     // the same content as any other bake of this key: the file is deterministic
     CHECK(read_bytes(path) == read_bytes(good_cache()));

@@ -1,6 +1,8 @@
 // The scene file's camera and film blocks (common/camera/camera_config.h), the camera frame and
 // the pinhole and thin-lens cameras.
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <catch2/catch.hpp>
@@ -259,4 +261,28 @@ TEST_CASE("camera_config: lens set-up from the blocks", "[camera]") {
     CHECK(s.sensor_height_mm == 16);
     CHECK(s.width == 300);
     CHECK(s.height == 200);
+}
+
+TEST_CASE("camera_config: a scene file's camera and film blocks alone", "[camera]") {
+    const auto path = std::filesystem::temp_directory_path() / "lensbake_camera_config_test.json";
+    std::ofstream(path)
+        << R"({"camera": {"type": "realistic", "lens": "lenses/double-gauss-50mm.lens",
+                                           "sensor_mm": [36, 24], "focus_m": 3},
+                               "film": {"width": 300, "height": 200, "spp": 32},
+                               "shapes": "the renderer's business"})";
+    auto cf = load_camera_film(path.string());
+    REQUIRE(cf);
+    CHECK(cf->camera.type == CameraType::realistic);
+    CHECK(cf->film.spp == 32);
+    const LensSetup s = lens_setup(cf->camera, cf->film);
+    CHECK(s.focus_m == 3.0);
+    CHECK(s.width == 300);
+
+    auto missing = read_camera_film(parse(R"({"film": {}})"), "s.json");
+    CHECK_THAT(missing.error(), Contains("s.json: camera: missing"));
+    auto bad_film = read_camera_film(
+        parse(R"({"camera": {"type": "pinhole"}, "film": {"spp": -1}})"), "s.json");
+    CHECK_THAT(bad_film.error(), Contains("s.json: film.spp"));
+    CHECK_THAT(load_camera_film("/nonexistent/scene.json").error(), Contains("cannot open"));
+    std::filesystem::remove(path);
 }

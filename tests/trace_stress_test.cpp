@@ -3,8 +3,8 @@
 // diaphragm, and two synthetic lenses with extreme surfaces. The full run is build/bin/lens_stress.
 #include <string>
 
-#include <catch2/catch.hpp>
 #include <fmt/format.h>
+#include <catch2/catch.hpp>
 
 #include "bench/lens_rays.h"
 #include "bench/lens_stress.h"
@@ -15,7 +15,9 @@ namespace {
 
 constexpr std::uint64_t kRays = 100'000;
 
-std::string sci(double x) { return fmt::format("{:.3e}", x); }
+std::string sci(double x) {
+    return fmt::format("{:.3e}", x);
+}
 
 void check_common(const bench::StressReport& r) {
     const auto& bulk = r.family[static_cast<int>(bench::Family::bulk)];
@@ -75,8 +77,8 @@ TEST_CASE("trace stress: synthetic lenses with extreme surfaces", "[optics][trac
     options.rays = kRays;
     options.flat_stop_rays = 20'000;
     SECTION("plate with R = +-1e9 mm faces") {
-        const auto r = bench::run_stress(lenses[0].name, lenses[0].prescription, lenses[0].setup,
-                                         options);
+        const auto r =
+            bench::run_stress(lenses[0].name, lenses[0].prescription, lenses[0].setup, options);
         check_common(r);
         // its diaphragm row 0 is the surface the rays leave by: curving it to R = 1e9 moves the
         // exit point along the ray by about the sag, (20 mm)^2 / 2e9 = 2e-7 mm
@@ -86,8 +88,8 @@ TEST_CASE("trace stress: synthetic lenses with extreme surfaces", "[optics][trac
         CHECK(r.flat_stop_angle_rad < 1e-13);
     }
     SECTION("near-ball with |R| just above the semi-aperture") {
-        const auto r = bench::run_stress(lenses[1].name, lenses[1].prescription, lenses[1].setup,
-                                         options);
+        const auto r =
+            bench::run_stress(lenses[1].name, lenses[1].prescription, lenses[1].setup, options);
         check_common(r);
         // rays that meet its rims do so at grazing incidence: they are there, and reported
         CHECK(r.grazing() > 0);

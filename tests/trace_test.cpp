@@ -1,17 +1,26 @@
 // Exact sequential lens trace (common/optics/trace.h). The expected values of the single-
 // surface cases are worked out by hand (Snell's law in angle form, with the normal known from
 // the geometry), independently of the tracer's vector formulation.
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <catch2/catch.hpp>
 #include <glm/geometric.hpp>
 
 #include "bench/lens_rays.h"
+#include "bench/lens_stress.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/prescription.h"
 #include "common/optics/trace.h"
@@ -57,14 +66,16 @@ glm::dvec3 at_plane(const LensRay<double>& r, double z_mm) {
 
 // The ray that retraces `out` (a ray leaving the first surface toward the object) backward:
 // started 1 mm out along it so that it meets the first surface again, travelling to +z.
-LensRay<double> reversed(const LensRay<double>& out) { return ray(out.o + out.d, -out.d); }
+LensRay<double> reversed(const LensRay<double>& out) {
+    return ray(out.o + out.d, -out.d);
+}
 
 // Catch prints doubles with 10 fixed decimals; errors of 1e-13 need exponents.
-std::string sci(double x) { return fmt::format("{:.3e}", x); }
-
-bool same_bits(double a, double b) {
-    return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+std::string sci(double x) {
+    return fmt::format("{:.3e}", x);
 }
+
+using bench::same_bits;
 
 }  // namespace
 
@@ -147,8 +158,8 @@ TEST_CASE("trace: total internal reflection at a glass-air surface", "[optics][t
         const auto windowed = optics::make_trace_lens<double>(
             lens_of({surface(0, 10, 1.0, 1000), surface(0, 0, 1.5, 100)}));
         const auto at_angle = [](const optics::TraceLens<double>& tl, double theta) {
-            return optics::trace_to_object(
-                tl, ray({0, 0, 20}, {std::sin(theta), 0, -std::cos(theta)}));
+            return optics::trace_to_object(tl,
+                                           ray({0, 0, 20}, {std::sin(theta), 0, -std::cos(theta)}));
         };
         const double critical = std::asin(1.0 / 1.5);
         CHECK(at_angle(single, critical * (1 + 1e-9)).reason == Blocked::tir);
@@ -236,7 +247,8 @@ TEST_CASE("trace: a plane-parallel plate displaces a ray by the textbook amount"
     const auto r = optics::trace_to_object(tl, ray(o, d));
     REQUIRE(r.passed());
     const double expected =
-        T * std::sin(theta) * (1 - std::cos(theta) / std::sqrt(n * n - std::sin(theta) * std::sin(theta)));
+        T * std::sin(theta) *
+        (1 - std::cos(theta) / std::sqrt(n * n - std::sin(theta) * std::sin(theta)));
     const double displacement = glm::length(glm::cross(r.ray.o - o, d));
     // a curved plate (R = 1e9) differs from the plane one by ~ the sag (h^2 / 2R ~ 5e-7 mm at
     // h = 30 mm) in position and ~ the normals' tilt (h / R = 3e-8) in angle; a formulation that
@@ -294,13 +306,12 @@ TEST_CASE("trace: n sin(theta) is conserved at every surface", "[optics][trace]"
         ++rays_checked;
         for (size_t k = 0; k < n; ++k) {
             const auto& s = tl.surfaces[n - 1 - k];
-            const glm::dvec3 d_in =
-                glm::normalize(k == 0 ? start.d : path[k] - path[k - 1]);
+            const glm::dvec3 d_in = glm::normalize(k == 0 ? start.d : path[k] - path[k - 1]);
             const glm::dvec3 d_out = k + 1 < n ? glm::normalize(path[k + 1] - path[k]) : r.ray.d;
             const glm::dvec3 p_rel = path[k] - glm::dvec3(0, 0, s.z_vertex_mm);
-            const glm::dvec3 normal =
-                s.radius_mm == 0 ? glm::dvec3(0, 0, 1)
-                                 : glm::normalize(p_rel - glm::dvec3(0, 0, s.radius_mm));
+            const glm::dvec3 normal = s.radius_mm == 0
+                                          ? glm::dvec3(0, 0, 1)
+                                          : glm::normalize(p_rel - glm::dvec3(0, 0, s.radius_mm));
             const glm::dvec3 lhs = s.n_behind * glm::cross(d_in, normal);
             const glm::dvec3 rhs = s.n_front * glm::cross(d_out, normal);
             worst = std::max(worst, glm::length(lhs - rhs));
@@ -331,7 +342,7 @@ TEST_CASE("trace: the batched tracer equals the scalar one bit for bit", "[optic
         // every ninth batch is partial, to exercise lanes past `count`
         lanes = (i / optics::kTraceBatch) % 9 == 8
                     ? 1 + static_cast<int>(i % (optics::kTraceBatch - 1))
-                                                   : optics::kTraceBatch;
+                    : optics::kTraceBatch;
         optics::RayBatch batch;
         LensRay<double> rays[optics::kTraceBatch];
         for (int l = 0; l < lanes; ++l, ++i) {
@@ -343,19 +354,13 @@ TEST_CASE("trace: the batched tracer equals the scalar one bit for bit", "[optic
             } else {
                 rays[l] = bench::sensor_ray(lens.setup, 5, i, 1.3);
             }
-            batch.ox[l] = rays[l].o.x, batch.oy[l] = rays[l].o.y, batch.oz[l] = rays[l].o.z;
-            batch.dx[l] = rays[l].d.x, batch.dy[l] = rays[l].d.y, batch.dz[l] = rays[l].d.z;
+            optics::set_lane(batch, l, rays[l]);
         }
         optics::trace_batch_to_object(tl, batch, lanes);
         for (int l = 0; l < lanes; ++l) {
             const auto r = optics::trace_to_object(tl, rays[l]);
             ++by_reason[static_cast<int>(r.reason)];
-            const bool same =
-                same_bits(batch.ox[l], r.ray.o.x) && same_bits(batch.oy[l], r.ray.o.y) &&
-                same_bits(batch.oz[l], r.ray.o.z) && same_bits(batch.dx[l], r.ray.d.x) &&
-                same_bits(batch.dy[l], r.ray.d.y) && same_bits(batch.dz[l], r.ray.d.z) &&
-                batch.blocked_at[l] == r.blocked_at && batch.reason[l] == r.reason;
-            if (!same) ++mismatches;
+            if (!same_bits(optics::lane_result(batch, l), r)) ++mismatches;
         }
     }
     CAPTURE(by_reason[0], by_reason[1], by_reason[2], by_reason[3]);
@@ -384,7 +389,8 @@ TEST_CASE("trace: float drifts little from double", "[optics][trace]") {
         if (a.passed() != b.passed()) ++status_differs;
         if (!a.passed() || !b.passed()) continue;
         position_mm.push_back(glm::length(glm::dvec3(b.ray.o) - a.ray.o));
-        angle_rad.push_back(2 * std::asin(std::min(1.0, glm::length(glm::dvec3(b.ray.d) - a.ray.d) / 2)));
+        angle_rad.push_back(
+            2 * std::asin(std::min(1.0, glm::length(glm::dvec3(b.ray.d) - a.ray.d) / 2)));
     }
     REQUIRE(position_mm.size() > count / 50);
     std::sort(position_mm.begin(), position_mm.end());
@@ -401,4 +407,70 @@ TEST_CASE("trace: float drifts little from double", "[optics][trace]") {
     CHECK(angle_rad.back() < 4e-5);
     // only rays within float rounding of a rim may change fate
     CHECK(status_differs < static_cast<int>(count / 1000));
+}
+
+TEST_CASE("trace: bake trace prints what the tracer computes", "[optics][trace][bake]") {
+    const std::filesystem::path bake = std::filesystem::path(LENSBAKE_BIN_DIR) / "bake";
+    if (!std::filesystem::exists(bake)) {
+        WARN("bake is not built (" << bake.string() << "): build the bake target to run this");
+        return;
+    }
+    const std::string lens_file = bench::reference_lens_path("double-gauss-50mm.lens");
+    const auto lens = reference_lens("double-gauss-50mm.lens");
+    const auto tl = optics::make_trace_lens<double>(lens.prescription);
+    // 40 rays (more than a batch), with a comment, a blank line and two bad lines among them
+    std::vector<LensRay<double>> rays;
+    std::string input = "# ox oy oz dx dy dz\n\n";
+    for (std::uint32_t i = 0; i < 40; ++i) {
+        rays.push_back(bench::sensor_ray(lens.setup, 21, i));
+        const auto& r = rays.back();
+        input += fmt::format("{:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g}\n", r.o.x, r.o.y,
+                             r.o.z, r.d.x, r.d.y, r.d.z);
+        if (i == 4) input += "1 2 3\n";            // line 8
+        if (i == 30) input += "0 0 60 0 0 0.5\n";  // line 35
+    }
+    const auto dir = std::filesystem::temp_directory_path() /
+                     fmt::format("lensbake_trace_test_{}", static_cast<long>(::getpid()));
+    std::filesystem::create_directories(dir);
+    { std::ofstream(dir / "in.txt") << input; }
+    const std::string command = fmt::format("'{}' trace '{}' < '{}' > '{}' 2> '{}'", bake.string(),
+                                            lens_file, (dir / "in.txt").string(),
+                                            (dir / "out.txt").string(), (dir / "err.txt").string());
+    const int status = std::system(command.c_str());
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 1);  // bad lines make the exit code 1
+
+    std::ifstream out(dir / "out.txt");
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(out, line);) lines.push_back(line);
+    std::ifstream err_file(dir / "err.txt");
+    const std::string err((std::istreambuf_iterator<char>(err_file)), {});
+    std::filesystem::remove_all(dir);
+
+    REQUIRE(lines.size() == 42);
+    CHECK(lines[5] == "error");
+    CHECK(lines[32] == "error");
+    CHECK(err.find("bake trace: stdin:8: expected 6 numbers") != std::string::npos);
+    CHECK(err.find("bake trace: stdin:35: dz must be < 0") != std::string::npos);
+    int k = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+        if (i == 5 || i == 32) continue;
+        const auto r = optics::trace_to_object(tl, rays[k++]);
+        CAPTURE(i, lines[i]);
+        if (r.passed()) {
+            // 17 significant digits read back give the very same doubles
+            double v[6];
+            REQUIRE(std::sscanf(lines[i].c_str(), "%lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2],
+                                &v[3], &v[4], &v[5]) == 6);
+            CHECK(same_bits(v[0], r.ray.o.x));
+            CHECK(same_bits(v[1], r.ray.o.y));
+            CHECK(same_bits(v[2], r.ray.o.z));
+            CHECK(same_bits(v[3], r.ray.d.x));
+            CHECK(same_bits(v[4], r.ray.d.y));
+            CHECK(same_bits(v[5], r.ray.d.z));
+        } else {
+            CHECK(lines[i] ==
+                  fmt::format("blocked {} {}", r.blocked_at, optics::to_string(r.reason)));
+        }
+    }
 }

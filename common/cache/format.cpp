@@ -15,9 +15,9 @@ namespace {
 
 // Byte offsets in the header (docs/cache-format.md has the same table).
 namespace at {
-constexpr size_t magic = 0, format_version = 8, header_bytes = 12, layout = 16,
-                 record_format = 20, record_bytes = 24, filter = 28, codec = 32, codec_level = 36,
-                 key_hash = 40, lens_content_hash = 48, lens_name = 56, sensor_width_mm = 120,
+constexpr size_t magic = 0, format_version = 8, header_bytes = 12, layout = 16, record_format = 20,
+                 record_bytes = 24, filter = 28, codec = 32, codec_level = 36, key_hash = 40,
+                 lens_content_hash = 48, lens_name = 56, sensor_width_mm = 120,
                  sensor_height_mm = 128, width = 136, height = 140, focus_m = 144,
                  diaphragm_mm = 152, spp = 160, seed = 168, radial_bin_width_mm = 176,
                  radial_bin_count = 184, radial_bundle_size = 188, tile_size = 192,
@@ -34,7 +34,9 @@ void put_u32(std::uint8_t* p, std::uint32_t v) {
 void put_u64(std::uint8_t* p, std::uint64_t v) {
     for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
 }
-void put_f64(std::uint8_t* p, double v) { put_u64(p, std::bit_cast<std::uint64_t>(v)); }
+void put_f64(std::uint8_t* p, double v) {
+    put_u64(p, std::bit_cast<std::uint64_t>(v));
+}
 std::uint32_t get_u32(const std::uint8_t* p) {
     std::uint32_t v = 0;
     for (int i = 0; i < 4; ++i) v |= std::uint32_t{p[i]} << (8 * i);
@@ -45,14 +47,18 @@ std::uint64_t get_u64(const std::uint8_t* p) {
     for (int i = 0; i < 8; ++i) v |= std::uint64_t{p[i]} << (8 * i);
     return v;
 }
-double get_f64(const std::uint8_t* p) { return std::bit_cast<double>(get_u64(p)); }
+double get_f64(const std::uint8_t* p) {
+    return std::bit_cast<double>(get_u64(p));
+}
 
 }  // namespace
 
 const char* to_string(RecordFilter filter) {
     switch (filter) {
-        case RecordFilter::none: return "none";
-        case RecordFilter::shuffle32: return "shuffle32";
+        case RecordFilter::none:
+            return "none";
+        case RecordFilter::shuffle32:
+            return "shuffle32";
     }
     return "?";
 }
@@ -79,8 +85,8 @@ CacheHeader make_header(const CacheKey& key, RecordFilter filter, int level, dou
     h.sensor_z_mm = sensor_z_mm;
     if (key.layout == camera::SamplePlan::radial) {
         const std::uint64_t bin_bytes = std::uint64_t{key.radial_bundle_size} * kRecordBytes;
-        h.bins_per_chunk = static_cast<std::uint32_t>(
-            std::max<std::uint64_t>(1, kRadialChunkTargetBytes / std::max<std::uint64_t>(bin_bytes, 1)));
+        h.bins_per_chunk = static_cast<std::uint32_t>(std::max<std::uint64_t>(
+            1, kRadialChunkTargetBytes / std::max<std::uint64_t>(bin_bytes, 1)));
     }
     const std::vector<ChunkEntry> chunks = plan_chunks(h);
     h.chunk_count = chunks.size();
@@ -141,7 +147,8 @@ std::vector<ChunkEntry> plan_chunks(const CacheHeader& h) {
             const std::uint32_t tiles = tile_count(h);
             for (std::uint32_t tile = 0; tile < tiles; ++tile) {
                 const TileRect r = tile_rect(h, tile);
-                const std::uint64_t pixels = static_cast<std::uint64_t>(r.x1 - r.x0) * (r.y1 - r.y0);
+                const std::uint64_t pixels =
+                    static_cast<std::uint64_t>(r.x1 - r.x0) * (r.y1 - r.y0);
                 for (const SampleRange& s : ranges) {
                     ChunkEntry c;
                     c.first = tile;
@@ -163,7 +170,8 @@ std::vector<ChunkEntry> plan_chunks(const CacheHeader& h) {
                 c.last = std::min(h.key.radial_bin_count, b + per);
                 c.sample_begin = 0;
                 c.sample_end = h.key.radial_bundle_size;
-                c.raw_bytes = std::uint64_t{c.last - c.first} * h.key.radial_bundle_size * kRecordBytes;
+                c.raw_bytes =
+                    std::uint64_t{c.last - c.first} * h.key.radial_bundle_size * kRecordBytes;
                 chunks.push_back(c);
             }
             break;

@@ -33,10 +33,10 @@ inline constexpr std::uint32_t kCacheFormatVersion = 1;
 inline constexpr std::uint32_t kHeaderBytes = 512;
 inline constexpr std::uint32_t kIndexEntryBytes = 48;
 inline constexpr std::uint32_t kRecordBytes = 32;
-inline constexpr std::uint32_t kCacheTileSize = 16;       // = render/renderer.h kTileSize
+inline constexpr std::uint32_t kCacheTileSize = 16;  // = render/renderer.h kTileSize
 inline constexpr std::uint32_t kFirstPassSamples = 16;
 inline constexpr std::uint32_t kPassGrowth = 4;
-inline constexpr std::uint32_t kMaxChunkSamples = 256;    // pixel chunks: <= 2 MiB raw
+inline constexpr std::uint32_t kMaxChunkSamples = 256;  // pixel chunks: <= 2 MiB raw
 inline constexpr std::uint64_t kRadialChunkTargetBytes = 1u << 20;
 inline constexpr std::size_t kLensNameBytes = 64;
 
@@ -58,7 +58,7 @@ struct CacheHeader {
     std::uint64_t key_hash = 0;  // cache_key_hash(key)
     CacheKey key;                // key.layout is the file's layout
     // chunking
-    std::uint32_t tile_size = kCacheTileSize;             // pixel layout
+    std::uint32_t tile_size = kCacheTileSize;              // pixel layout
     std::uint32_t first_pass_samples = kFirstPassSamples;  // pixel layout
     std::uint32_t pass_growth = kPassGrowth;               // pixel layout
     std::uint32_t max_chunk_samples = kMaxChunkSamples;    // pixel layout
@@ -74,14 +74,14 @@ struct CacheHeader {
 };
 
 struct ChunkEntry {
-    std::uint64_t offset = 0;            // from the start of the file
+    std::uint64_t offset = 0;  // from the start of the file
     std::uint64_t compressed_bytes = 0;
-    std::uint64_t raw_bytes = 0;         // records * 32
-    std::uint32_t first = 0;             // pixel: tile index; radial: first bin
-    std::uint32_t last = 0;              // pixel: tile + 1; radial: one past the last bin
-    std::uint32_t sample_begin = 0;      // pixel: first sample; radial: 0
-    std::uint32_t sample_end = 0;        // pixel: one past the last sample; radial: bundle size
-    std::uint64_t checksum = 0;          // XXH64 of the compressed bytes
+    std::uint64_t raw_bytes = 0;     // records * 32
+    std::uint32_t first = 0;         // pixel: tile index; radial: first bin
+    std::uint32_t last = 0;          // pixel: tile + 1; radial: one past the last bin
+    std::uint32_t sample_begin = 0;  // pixel: first sample; radial: 0
+    std::uint32_t sample_end = 0;    // pixel: one past the last sample; radial: bundle size
+    std::uint64_t checksum = 0;      // XXH64 of the compressed bytes
 };
 
 struct SampleRange {

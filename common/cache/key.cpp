@@ -22,9 +22,13 @@ void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
 void put_u64(std::vector<std::uint8_t>& out, std::uint64_t v) {
     for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
 }
-void put_f64(std::vector<std::uint8_t>& out, double v) { put_u64(out, std::bit_cast<std::uint64_t>(v)); }
+void put_f64(std::vector<std::uint8_t>& out, double v) {
+    put_u64(out, std::bit_cast<std::uint64_t>(v));
+}
 
-std::string hex(std::uint64_t v) { return fmt::format("{:016x}", v); }
+std::string hex(std::uint64_t v) {
+    return fmt::format("{:016x}", v);
+}
 
 }  // namespace
 
@@ -35,8 +39,10 @@ tl::expected<CacheKey, std::string> make_cache_key(const camera::LiveLens& lens,
     if (!file) return tl::unexpected(fmt::format("{}: cannot read the lens file", s.lens_path));
     const std::string content((std::istreambuf_iterator<char>(file)),
                               std::istreambuf_iterator<char>());
-    if (file.bad()) return tl::unexpected(fmt::format("{}: cannot read the lens file", s.lens_path));
-    if (spp <= 0) return tl::unexpected(fmt::format("samples per pixel must be positive, got {}", spp));
+    if (file.bad())
+        return tl::unexpected(fmt::format("{}: cannot read the lens file", s.lens_path));
+    if (spp <= 0)
+        return tl::unexpected(fmt::format("samples per pixel must be positive, got {}", spp));
 
     CacheKey key;
     key.layout = layout;
@@ -89,7 +95,9 @@ std::string cache_file_name(const CacheKey& key) {
                        camera::to_string(key.layout), hex(cache_key_hash(key)));
 }
 
-std::string default_cache_dir() { return std::string(LENSBAKE_SOURCE_DIR) + "/caches"; }
+std::string default_cache_dir() {
+    return std::string(LENSBAKE_SOURCE_DIR) + "/caches";
+}
 
 camera::RadialPlan radial_plan_of(const CacheKey& key) {
     return {key.radial_bin_width_mm, key.radial_bin_count, key.radial_bundle_size};
@@ -104,9 +112,10 @@ std::optional<std::string> key_mismatch(const CacheKey& c, const CacheKey& w) {
                       fmt::format("the {} plan", camera::to_string(w.layout)));
     if (c.lens_content_hash != w.lens_content_hash) {
         if (c.lens_name == w.lens_name)
-            return fmt::format("cache is for another version of lens {} (content hash {}, the "
-                               "camera's file has {}): the lens file changed since the bake",
-                               c.lens_name, hex(c.lens_content_hash), hex(w.lens_content_hash));
+            return fmt::format(
+                "cache is for another version of lens {} (content hash {}, the "
+                "camera's file has {}): the lens file changed since the bake",
+                c.lens_name, hex(c.lens_content_hash), hex(w.lens_content_hash));
         return differ(fmt::format("lens {}", c.lens_name), fmt::format("lens {}", w.lens_name));
     }
     if (c.sensor_width_mm != w.sensor_width_mm || c.sensor_height_mm != w.sensor_height_mm)
@@ -124,10 +133,10 @@ std::optional<std::string> key_mismatch(const CacheKey& c, const CacheKey& w) {
         return differ(fmt::format("{} samples per pixel", c.spp), fmt::format("{}", w.spp));
     if (c.seed != w.seed) return differ(fmt::format("seed {}", c.seed), fmt::format("{}", w.seed));
     if (c.radial_bin_width_mm != w.radial_bin_width_mm || c.radial_bin_count != w.radial_bin_count)
-        return differ(fmt::format("{} radial bins of {} um", c.radial_bin_count,
-                                  c.radial_bin_width_mm * 1000.0),
-                      fmt::format("{} of {} um", w.radial_bin_count,
-                                  w.radial_bin_width_mm * 1000.0));
+        return differ(
+            fmt::format("{} radial bins of {} um", c.radial_bin_count,
+                        c.radial_bin_width_mm * 1000.0),
+            fmt::format("{} of {} um", w.radial_bin_count, w.radial_bin_width_mm * 1000.0));
     if (c.radial_bundle_size != w.radial_bundle_size)
         return differ(fmt::format("bundles of {} rays per radial bin", c.radial_bundle_size),
                       fmt::format("{}", w.radial_bundle_size));

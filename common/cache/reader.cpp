@@ -5,9 +5,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <span>
 
 #include <fmt/format.h>
 #include <zstd.h>
@@ -95,7 +97,8 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
     r->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (r->fd_ < 0) return error(fmt::format("cannot open: {}", std::strerror(errno)));
     struct stat st {};
-    if (::fstat(r->fd_, &st) != 0) return error(fmt::format("cannot stat: {}", std::strerror(errno)));
+    if (::fstat(r->fd_, &st) != 0)
+        return error(fmt::format("cannot stat: {}", std::strerror(errno)));
     if (!S_ISREG(st.st_mode)) return error("not a regular file");
     const std::uint64_t size = static_cast<std::uint64_t>(st.st_size);
     if (size == 0) return error("empty file (0 bytes): not a lens cache");
@@ -115,9 +118,10 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
     const std::uint32_t version = static_cast<std::uint32_t>(head[8]) | (head[9] << 8) |
                                   (head[10] << 16) | (static_cast<std::uint32_t>(head[11]) << 24);
     if (version != kCacheFormatVersion)
-        return error(fmt::format("format version {}, this build reads version {}: bake the cache "
-                                 "again",
-                                 version, kCacheFormatVersion));
+        return error(
+            fmt::format("format version {}, this build reads version {}: bake the cache "
+                        "again",
+                        version, kCacheFormatVersion));
     if (have < kHeaderBytes) return truncated_header();
     const std::span<const std::uint8_t, kHeaderBytes> head_span(head);
     if (stored_header_checksum(head_span) != computed_header_checksum(head_span))
@@ -129,12 +133,13 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
 
     // size
     if (size < h.file_bytes)
-        return error(fmt::format("truncated: {} of {} bytes (an interrupted copy?)", size,
-                                 h.file_bytes));
+        return error(
+            fmt::format("truncated: {} of {} bytes (an interrupted copy?)", size, h.file_bytes));
     if (size > h.file_bytes)
-        return error(fmt::format("{} bytes after the end of the cache ({} bytes): not one whole "
-                                 "cache file",
-                                 size - h.file_bytes, h.file_bytes));
+        return error(
+            fmt::format("{} bytes after the end of the cache ({} bytes): not one whole "
+                        "cache file",
+                        size - h.file_bytes, h.file_bytes));
 
     // index
     std::vector<std::uint8_t> index(h.index_bytes);
@@ -151,12 +156,13 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
         const ChunkEntry& p = plan[i];
         if (c.first != p.first || c.last != p.last || c.sample_begin != p.sample_begin ||
             c.sample_end != p.sample_end || c.raw_bytes != p.raw_bytes)
-            return error(fmt::format("inconsistent chunk index: chunk {} does not hold what the "
-                                     "layout puts there",
-                                     i));
+            return error(
+                fmt::format("inconsistent chunk index: chunk {} does not hold what the "
+                            "layout puts there",
+                            i));
         if (c.offset != offset || c.compressed_bytes == 0)
-            return error(fmt::format("inconsistent chunk index: chunk {} is not where it belongs",
-                                     i));
+            return error(
+                fmt::format("inconsistent chunk index: chunk {} is not where it belongs", i));
         offset += c.compressed_bytes;
     }
     if (offset != h.file_bytes)
@@ -176,15 +182,15 @@ std::string CacheReader::describe_chunk(std::size_t i) const {
     return fmt::format("chunk {}", i);
 }
 
-tl::expected<void, std::string> CacheReader::read_compressed(std::size_t i,
-                                                             std::vector<std::uint8_t>& bytes) const {
+tl::expected<void, std::string> CacheReader::read_compressed(
+    std::size_t i, std::vector<std::uint8_t>& bytes) const {
     const ChunkEntry& c = chunks_[i];
     bytes.resize(c.compressed_bytes);
     const std::int64_t got = read_at(fd_, bytes.data(), bytes.size(), c.offset);
     if (got != static_cast<std::int64_t>(bytes.size()))
-        return tl::unexpected(fmt::format("{}: {}: read failed{}", path_, describe_chunk(i),
-                                          got < 0 ? fmt::format(": {}", std::strerror(errno))
-                                                  : std::string(" (file shrank?)")));
+        return tl::unexpected(fmt::format(
+            "{}: {}: read failed{}", path_, describe_chunk(i),
+            got < 0 ? fmt::format(": {}", std::strerror(errno)) : std::string(" (file shrank?)")));
     if (checksum(bytes) != c.checksum)
         return tl::unexpected(fmt::format("{}: {}: checksum mismatch: the chunk is corrupt", path_,
                                           describe_chunk(i)));
@@ -203,12 +209,13 @@ tl::expected<void, std::string> CacheReader::read_chunk(std::size_t i,
     if (auto ok = read_compressed(i, bytes); !ok) return ok;
     const ChunkEntry& c = chunks_[i];
     const auto bad = [&](std::string why) {
-        return tl::unexpected(fmt::format("{}: {}: does not decompress: {}", path_,
-                                          describe_chunk(i), why));
+        return tl::unexpected(
+            fmt::format("{}: {}: does not decompress: {}", path_, describe_chunk(i), why));
     };
     const unsigned long long content = ZSTD_getFrameContentSize(bytes.data(), bytes.size());
     if (content != c.raw_bytes)
-        return bad(fmt::format("the frame holds {} bytes, the index says {}", content, c.raw_bytes));
+        return bad(
+            fmt::format("the frame holds {} bytes, the index says {}", content, c.raw_bytes));
     auto* records = reinterpret_cast<std::uint8_t*>(out);
     std::uint8_t* target = records;
     if (header_.filter == RecordFilter::shuffle32) {

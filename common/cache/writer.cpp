@@ -1,11 +1,13 @@
 #include "common/cache/writer.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -42,7 +44,9 @@ struct Scratch {
     std::unique_ptr<ZSTD_CCtx, CCtxDeleter> cctx{ZSTD_createCCtx()};
 };
 
-std::string errno_text() { return std::strerror(errno); }
+std::string errno_text() {
+    return std::strerror(errno);
+}
 
 bool write_all(int fd, const std::uint8_t* data, std::size_t size, std::uint64_t offset) {
     while (size > 0) {
@@ -56,6 +60,25 @@ bool write_all(int fd, const std::uint8_t* data, std::size_t size, std::uint64_t
         offset += static_cast<std::uint64_t>(n);
     }
     return true;
+}
+
+// Temporary files of earlier bakes of `path` whose process is gone (killed bakes): removed, so
+// that they do not pile up. A live process's file is left alone (another bake of the same key).
+void remove_stale_temps(const std::string& path) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path target(path);
+    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    const std::string prefix = target.filename().string() + ".tmp-";
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+        const std::string name = e.path().filename().string();
+        if (name.rfind(prefix, 0) != 0) continue;
+        const std::string digits = name.substr(prefix.size());
+        if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+        const long pid = std::strtol(digits.c_str(), nullptr, 10);
+        if (pid <= 0 || (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH))
+            fs::remove(e.path(), ec);
+    }
 }
 
 }  // namespace
@@ -76,6 +99,7 @@ tl::expected<BakeResult, std::string> write_cache_file(CacheHeader header,
     header.codec_level = options.zstd_level;
     header.filter = options.filter;
 
+    remove_stale_temps(path);
     const std::string temp = temp_path_for(path);
     const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0) return tl::unexpected(fmt::format("{}: cannot create: {}", temp, errno_text()));
@@ -91,19 +115,19 @@ tl::expected<BakeResult, std::string> write_cache_file(CacheHeader header,
     std::atomic<bool> stop{false};
     std::size_t next = 0, done = 0;
     tbb::enumerable_thread_specific<Scratch> scratch;
-    const std::size_t tokens = 2 * static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
+    const std::size_t tokens =
+        2 * static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
     try {
         tbb::parallel_pipeline(
             tokens,
-            tbb::make_filter<void, std::size_t>(
-                tbb::filter_mode::serial_in_order,
-                [&](tbb::flow_control& fc) -> std::size_t {
-                    if (next == chunks.size() || stop.load()) {
-                        fc.stop();
-                        return 0;
-                    }
-                    return next++;
-                }) &
+            tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
+                                                [&](tbb::flow_control& fc) -> std::size_t {
+                                                    if (next == chunks.size() || stop.load()) {
+                                                        fc.stop();
+                                                        return 0;
+                                                    }
+                                                    return next++;
+                                                }) &
                 tbb::make_filter<std::size_t, std::shared_ptr<CompressedChunk>>(
                     tbb::filter_mode::parallel,
                     [&](std::size_t i) {
@@ -195,8 +219,8 @@ tl::expected<BakeResult, std::string> write_cache_file(CacheHeader header,
 tl::expected<BakeResult, std::string> bake_cache(const camera::LiveLens& lens, const CacheKey& key,
                                                  const std::string& path,
                                                  const BakeOptions& options) {
-    const CacheHeader header = make_header(key, options.filter, options.zstd_level,
-                                           lens.sensor_z_mm);
+    const CacheHeader header =
+        make_header(key, options.filter, options.zstd_level, lens.sensor_z_mm);
     return write_cache_file(
         header,
         [&](const ChunkEntry& chunk, camera::CameraRay* out) {

@@ -4,7 +4,8 @@
 // file_bytes and checksums) are written last, the file is flushed to disk and renamed to <path>.
 // A bake that is killed or fails leaves no file at <path> (an older cache there stays until the
 // rename replaces it), and its temporary file's header is still all zeros, so that nothing
-// mistakes it for a cache ("not a lens cache"). Memory: at most 2 chunks per thread in flight.
+// mistakes it for a cache ("not a lens cache"); the next bake of the same path removes such
+// leftovers of processes that no longer run. Memory: at most 2 chunks per thread in flight.
 
 #include <cstdint>
 #include <functional>
@@ -33,10 +34,10 @@ struct BakeOptions {
 
 struct BakeResult {
     std::string path;
-    CacheHeader header;          // as written
-    std::uint64_t raw_bytes = 0; // records * 32
+    CacheHeader header;           // as written
+    std::uint64_t raw_bytes = 0;  // records * 32
     std::uint64_t file_bytes = 0;
-    double seconds = 0.0;        // tracing + compression + writing
+    double seconds = 0.0;  // tracing + compression + writing
 };
 
 // Bakes the cache of `key` (made by make_cache_key from `lens`) to `path`.

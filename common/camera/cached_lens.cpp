@@ -92,13 +92,16 @@ std::shared_ptr<const CachedLens::Loaded> CachedLens::chunk(std::uint32_t index)
         resident_bytes_ -= victim->second.bytes;
         slots_.erase(victim);
     }
-    stats_.resident_bytes_peak = std::max<std::uint64_t>(stats_.resident_bytes_peak, resident_bytes_);
+    stats_.resident_bytes_peak =
+        std::max<std::uint64_t>(stats_.resident_bytes_peak, resident_bytes_);
     return data;
 }
 
-tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(
-    const std::string& path, const LiveLens& live, int spp, std::uint64_t seed, SamplePlan plan,
-    CachedLensOptions options) {
+tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(const std::string& path,
+                                                                        const LiveLens& live,
+                                                                        int spp, std::uint64_t seed,
+                                                                        SamplePlan plan,
+                                                                        CachedLensOptions options) {
     auto reader = cache::CacheReader::open(path);
     if (!reader) return tl::unexpected(reader.error());
     const auto wanted = cache::make_cache_key(live, spp, seed, plan);
@@ -123,7 +126,9 @@ tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(
             }
             break;
         }
-        case SamplePlan::radial: lens->radial_ = cache::radial_plan_of(h.key); break;
+        case SamplePlan::radial:
+            lens->radial_ = cache::radial_plan_of(h.key);
+            break;
     }
 
     // small files: verify every chunk now, so that a corrupt chunk is known before rendering
@@ -141,9 +146,10 @@ tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(
         }
         if (bad > 0) {
             lens->stats_.bad_chunks = bad;
-            lens->report(fmt::format("{} ({} of {} chunks fail); their rays are traced live "
-                                     "instead (identical)",
-                                     first, bad, lens->chunks_.size()));
+            lens->report(
+                fmt::format("{} ({} of {} chunks fail); their rays are traced live "
+                            "instead (identical)",
+                            first, bad, lens->chunks_.size()));
         }
     }
     return lens;
@@ -158,23 +164,23 @@ void cached_lens_rays(CachedLens& lens, int x, int y, std::uint32_t sample_begin
         case SamplePlan::pixel: {
             const std::uint32_t t = h.tile_size;
             const std::uint32_t tiles_x = (h.key.width + t - 1) / t;
-            const std::uint32_t tile = (static_cast<std::uint32_t>(y) / t) * tiles_x +
-                                       static_cast<std::uint32_t>(x) / t;
+            const std::uint32_t tile =
+                (static_cast<std::uint32_t>(y) / t) * tiles_x + static_cast<std::uint32_t>(x) / t;
             const cache::TileRect r = cache::tile_rect(h, tile);
             const std::size_t pixel = static_cast<std::size_t>(y - r.y0) * (r.x1 - r.x0) +
                                       static_cast<std::size_t>(x - r.x0);
             const std::uint32_t end = sample_begin + static_cast<std::uint32_t>(count);
             std::uint32_t s = sample_begin;
             std::size_t range = static_cast<std::size_t>(
-                std::upper_bound(lens.ranges_.begin(), lens.ranges_.end(), s,
-                                 [](std::uint32_t v, const cache::SampleRange& q) {
-                                     return v < q.begin;
-                                 }) -
+                std::upper_bound(
+                    lens.ranges_.begin(), lens.ranges_.end(), s,
+                    [](std::uint32_t v, const cache::SampleRange& q) { return v < q.begin; }) -
                 lens.ranges_.begin());
             range = range > 0 ? range - 1 : 0;
             while (s < end && s < h.key.spp) {
                 const cache::SampleRange q = lens.ranges_[range];
-                const auto data = lens.chunk(static_cast<std::uint32_t>(tile * lens.ranges_.size() + range));
+                const auto data =
+                    lens.chunk(static_cast<std::uint32_t>(tile * lens.ranges_.size() + range));
                 const std::uint32_t n = std::min(end, q.end) - s;
                 const std::size_t first = pixel * (q.end - q.begin) + (s - q.begin);
                 std::copy_n(data->rays.begin() + static_cast<std::ptrdiff_t>(first), n,
@@ -195,19 +201,17 @@ void cached_lens_rays(CachedLens& lens, int x, int y, std::uint32_t sample_begin
             const std::uint32_t m = lens.radial_.bundle_size;
             std::shared_ptr<const CachedLens::Loaded> data;
             std::uint32_t current = ~0u, first_bin = 0;
-            for (int k = 0; k < count; ++k) {
-                const RadialSample s = radial_sample(setup, lens.radial_, h.key.seed, x, y,
-                                                     sample_begin + static_cast<std::uint32_t>(k));
-                const std::uint32_t c = s.bin / per;
-                if (c != current) {
-                    data = lens.chunk(c);
-                    current = c;
-                    first_bin = lens.chunks_[c].first;
-                }
-                const CameraRay& entry =
-                    data->rays[static_cast<std::size_t>(s.bin - first_bin) * m + s.entry];
-                out[k] = rotate_about_axis(entry, s.cos_phi, s.sin_phi);
-            }
+            radial_plan_rays(
+                setup, lens.radial_, h.key.seed, x, y, sample_begin, count, out,
+                [&](std::uint32_t bin, std::uint32_t entry) -> const CameraRay& {
+                    const std::uint32_t c = bin / per;
+                    if (c != current) {
+                        data = lens.chunk(c);
+                        current = c;
+                        first_bin = lens.chunks_[c].first;
+                    }
+                    return data->rays[static_cast<std::size_t>(bin - first_bin) * m + entry];
+                });
             break;
         }
     }
@@ -224,10 +228,11 @@ std::string bake_cache_command(const LiveLens& live, int spp, std::uint64_t seed
         for (char ch : text) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
         return q + "'";
     };
-    std::string cmd = fmt::format("build/bin/bake cache --lens {} --width {} --height {} --spp {} "
-                                  "--focus {} --sensor {}x{}",
-                                  quote(s.lens_path), s.width, s.height, spp, s.focus_m,
-                                  s.sensor_width_mm, s.sensor_height_mm);
+    std::string cmd = fmt::format(
+        "build/bin/bake cache --lens {} --width {} --height {} --spp {} "
+        "--focus {} --sensor {}x{}",
+        quote(s.lens_path), s.width, s.height, spp, s.focus_m, s.sensor_width_mm,
+        s.sensor_height_mm);
     if (s.fstop) cmd += fmt::format(" --fstop {}", *s.fstop);
     if (s.aperture_mm) cmd += fmt::format(" --aperture-mm {}", *s.aperture_mm);
     cmd += fmt::format(" --seed {} --layout {}", seed, to_string(plan));
@@ -255,9 +260,10 @@ LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& li
         choice.bake_command = bake_cache_command(live, spp, seed, plan);
         std::error_code ec;
         if (!std::filesystem::exists(choice.path, ec)) {
-            choice.message = fmt::format("lens cache: none for this camera ({} does not exist): "
-                                         "tracing the lens live. To bake it: {}",
-                                         choice.path, choice.bake_command);
+            choice.message = fmt::format(
+                "lens cache: none for this camera ({} does not exist): "
+                "tracing the lens live. To bake it: {}",
+                choice.path, choice.bake_command);
             choice.summary = "none (live)";
             return choice;
         }
@@ -267,9 +273,10 @@ LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& li
     }
     auto opened = open_cached_lens(choice.path, live, spp, seed, plan, std::move(options));
     if (!opened) {
-        choice.message = fmt::format("lens cache: {}: tracing the lens live. To bake the cache "
-                                     "this camera needs: {}",
-                                     opened.error(), choice.bake_command);
+        choice.message = fmt::format(
+            "lens cache: {}: tracing the lens live. To bake the cache "
+            "this camera needs: {}",
+            opened.error(), choice.bake_command);
         choice.summary = "rejected (live)";
         return choice;
     }

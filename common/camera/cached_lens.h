@@ -39,19 +39,19 @@
 namespace lensbake::camera {
 
 struct CachedLensOptions {
-    std::size_t memory_budget_bytes = std::size_t{64} << 20;      // decompressed chunks kept
+    std::size_t memory_budget_bytes = std::size_t{64} << 20;  // decompressed chunks kept
     std::uint64_t verify_at_open_max_bytes = std::uint64_t{256} << 20;
     // Called once, with the first problem found in a chunk (from whichever thread found it).
     std::function<void(const std::string&)> on_problem;
 };
 
 struct CachedLensStats {
-    std::uint64_t chunks_loaded = 0;         // read + decompressed (again after an eviction)
-    std::uint64_t chunks_traced_live = 0;    // loads of bad chunks, served by live tracing
-    std::uint64_t bad_chunks = 0;            // distinct chunks that failed
+    std::uint64_t chunks_loaded = 0;       // read + decompressed (again after an eviction)
+    std::uint64_t chunks_traced_live = 0;  // loads of bad chunks, served by live tracing
+    std::uint64_t bad_chunks = 0;          // distinct chunks that failed
     std::uint64_t compressed_bytes_read = 0;
-    std::uint64_t resident_bytes_peak = 0;   // decompressed bytes held by the LRU, at most
-    std::uint64_t samples_traced_live = 0;   // pixel layout: samples past the cache's spp
+    std::uint64_t resident_bytes_peak = 0;  // decompressed bytes held by the LRU, at most
+    std::uint64_t samples_traced_live = 0;  // pixel layout: samples past the cache's spp
     std::string first_problem;
 };
 

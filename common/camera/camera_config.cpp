@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -85,6 +87,14 @@ tl::expected<json, std::string> parse_json(std::string_view text, std::string_vi
     }
 }
 
+tl::expected<json, std::string> load_json(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return tl::unexpected(fmt::format("{}: cannot open the scene file", path));
+    std::ostringstream text;
+    text << in.rdbuf();
+    return parse_json(text.str(), path);
+}
+
 std::string describe_json(const json& value) {
     if (value.is_null()) return "null";
     if (value.is_boolean()) return value.get<bool>() ? "true" : "false";
@@ -93,6 +103,11 @@ std::string describe_json(const json& value) {
     std::string text = value.dump();
     if (text.size() > 40) text = text.substr(0, 37) + "...";
     return text;
+}
+
+std::string scene_folder(const std::string& scene_file) {
+    const std::string dir = std::filesystem::path(scene_file).parent_path().string();
+    return dir.empty() ? std::string(".") : dir;
 }
 
 std::string resolve_scene_path(const std::string& path, const std::string& scene_dir) {
@@ -423,10 +438,10 @@ tl::expected<void, std::string> check_camera_film(const CameraConfig& c, const F
         return error("lens", "a realistic camera needs a lens file");
     if (c.aperture_mm && c.fstop)
         return error("aperture_mm", "give aperture_mm or fstop, not both");
-    if (c.type == CameraType::realistic && c.focal_length_mm)
-        return error("focal_length_mm", "a realistic camera takes its focal length from the lens");
-    if (c.type == CameraType::thin_lens && !c.lens_path.empty() && c.focal_length_mm)
-        return error("focal_length_mm", "give focal_length_mm or a lens, not both");
+    if (!c.lens_path.empty() && c.focal_length_mm)
+        return error("focal_length_mm",
+                     "give focal_length_mm or a lens, not both (the lens fixes "
+                     "the focal length)");
     const glm::dvec3 forward = c.look_at_m - c.position_m;
     if (!(glm::length(forward) > 1e-9)) return error("look_at", "must differ from position");
     const glm::dvec3 f = glm::normalize(forward);
@@ -441,6 +456,34 @@ tl::expected<void, std::string> check_camera_film(const CameraConfig& c, const F
                                  c.sensor_width_mm, c.sensor_height_mm, film.width, film.height,
                                  c.sensor_width_mm, c.sensor_width_mm / film_aspect));
     return {};
+}
+
+tl::expected<CameraFilm, std::string> read_camera_film(const json& scene, const std::string& file) {
+    const std::string dir = scene_folder(file);
+    JsonFields top(scene, file, "");
+    if (!top.valid()) return tl::unexpected(top.finish().error());
+    CameraFilm cf;
+    JsonFields camera_fields = top.object("camera");
+    if (!top.has("camera")) top.fail("camera", "missing (every scene needs a camera block)");
+    if (!top.ok()) return tl::unexpected(top.finish().error());
+    cf.camera = read_camera_config(camera_fields, dir);
+    if (auto done = camera_fields.finish(); !done) return tl::unexpected(done.error());
+    JsonFields film_fields = top.object("film");
+    if (!top.ok()) return tl::unexpected(top.finish().error());
+    cf.film = read_film_config(film_fields);
+    if (auto done = film_fields.finish(); !done) return tl::unexpected(done.error());
+    // without sensor_mm: 36 mm wide, the film's aspect (square pixels)
+    if (!scene["camera"].contains("sensor_mm"))
+        cf.camera.sensor_height_mm = cf.camera.sensor_width_mm * cf.film.height / cf.film.width;
+    if (auto checked = check_camera_film(cf.camera, cf.film, file); !checked)
+        return tl::unexpected(checked.error());
+    return cf;
+}
+
+tl::expected<CameraFilm, std::string> load_camera_film(const std::string& scene_path) {
+    auto parsed = load_json(scene_path);
+    if (!parsed) return tl::unexpected(parsed.error());
+    return read_camera_film(*parsed, scene_path);
 }
 
 LensSetup lens_setup(const CameraConfig& c, const FilmConfig& film) {

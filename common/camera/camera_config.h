@@ -2,21 +2,22 @@
 // The "camera" and "film" blocks of a scene file (docs/scene-format.md), read here in common so
 // that `bake cache --scene` can use them without the renderer.
 //
-// camera block
-// | key             | type         | unit | default      | meaning |
-// |-----------------|--------------|------|--------------|-----------------------------------------|
-// | type            | string       |      | required     | realistic, thinlens or pinhole | | lens
-// | string       |      | none         | lens file, relative to the scene file or | | | |      | |
-// the project root; required by realistic | | focus_m         | number > 0   | m    | 2 | sensor
-// plane to the plane in focus      | | aperture_mm     | number > 0   | mm   | lens's / none|
-// diaphragm diameter (realistic) or lens  | |                 |              |      | | diameter
-// (thinlens); excludes fstop     | | fstop           | number > 0   |      | lens's / none|
-// f-number; excludes aperture_mm          | | sensor_mm       | [w, h] > 0   | mm   | [36, 24] |
-// sensor size; w/h must match the film's  | | focal_length_mm | number > 0   | mm   | lens EFL /
-// 50| pinhole and thinlens only               | | position        | [x, y, z]    | m    | [0, 0, 0]
-// | the sensor centre in scene space        | | look_at         | [x, y, z]    | m    | [0, 0, -1]
-// | a point the camera looks toward         | | up              | [x, y, z]    |      | [0, 1, 0]
-// | roughly up; not parallel to the view    |
+// camera block (docs/scene-format.md has the full table)
+// | key             | type        | unit | default          | meaning                          |
+// |-----------------|-------------|------|------------------|----------------------------------|
+// | type            | string      |      | required         | realistic, thinlens or pinhole   |
+// | lens            | string      |      | none             | lens file (scene folder, then the|
+// |                 |             |      |                  | project root); realistic needs it|
+// | focus_m         | number > 0  | m    | 2                | sensor plane to the focus plane  |
+// | aperture_mm     | number > 0  | mm   | the lens's       | diaphragm (realistic) or lens    |
+// |                 |             |      |                  | (thinlens) diameter; not w/ fstop|
+// | fstop           | number > 0  |      | the lens's       | f-number; not with aperture_mm   |
+// | sensor_mm       | [w, h] > 0  | mm   | 36 wide, film's  | w / h must match the film's      |
+// |                 |             |      | aspect           | (square pixels)                  |
+// | focal_length_mm | number > 0  | mm   | lens EFL, or 50  | pinhole and thinlens only        |
+// | position        | [x, y, z]   | m    | [0, 0, 0]        | the sensor centre                |
+// | look_at         | [x, y, z]   | m    | [0, 0, -1]       | a point on the view axis         |
+// | up              | [x, y, z]   |      | [0, 1, 0]        | not parallel to the view         |
 //
 // film block
 // | key      | type        | unit  | default | meaning                                        |
@@ -25,7 +26,7 @@
 // | height   | int 1-16384 | px    | 200     | image height                                   |
 // | spp      | int 1-1e6   |       | 16      | camera samples per pixel                       |
 // | seed     | int >= 0    |       | 0       | seed of every random decision                  |
-// | exposure | number      | stops | 0       | PNG output scale 2^exposure (EXR, PFM: linear)  |
+// | exposure | number      | stops | 0       | PNG output scale 2^exposure (EXR, PFM: linear) |
 //
 // JsonFields, the reader both blocks use, is also what the renderer reads the rest of a scene
 // file with: it checks types and ranges, names the key path in every message ("scene.json:
@@ -50,6 +51,9 @@ namespace lensbake::camera {
 
 // Parses JSON text; errors: "file:line:col: message", and duplicate keys in an object.
 tl::expected<nlohmann::json, std::string> parse_json(std::string_view text, std::string_view file);
+
+// Reads and parses a JSON file; errors as parse_json's, or "path: cannot open the scene file".
+tl::expected<nlohmann::json, std::string> load_json(const std::string& path);
 
 // A short description of a JSON value for messages: numbers and strings as written, "an array",
 // "an object", "null", "true"/"false".
@@ -111,6 +115,9 @@ private:
     void fail_missing(std::string_view key, std::string_view message);
 };
 
+// The folder a scene file's relative paths start from ("." for a bare file name).
+std::string scene_folder(const std::string& scene_file);
+
 // Resolves a path from a scene file: absolute paths as they are, relative ones against the scene
 // file's folder and then the project root. Empty when no such file exists.
 std::string resolve_scene_path(const std::string& path, const std::string& scene_dir);
@@ -157,6 +164,20 @@ FilmConfig read_film_config(JsonFields& fields);
 // sensor's aspect matches the film's (pixels are square). Errors: "file: camera.key: message".
 tl::expected<void, std::string> check_camera_film(const CameraConfig& camera,
                                                   const FilmConfig& film, std::string_view file);
+
+struct CameraFilm {
+    CameraConfig camera;
+    FilmConfig film;
+};
+
+// The "camera" (required) and "film" blocks of a parsed scene file, every key checked, then
+// checked together (check_camera_film). Other top-level keys are not looked at: they are the
+// renderer's. `file` names the scene in messages; relative paths start from its folder.
+tl::expected<CameraFilm, std::string> read_camera_film(const nlohmann::json& scene,
+                                                       const std::string& file);
+
+// Reads a scene file's camera and film blocks (what `bake cache --scene` needs).
+tl::expected<CameraFilm, std::string> load_camera_film(const std::string& scene_path);
 
 // The realistic camera's lens set-up.
 LensSetup lens_setup(const CameraConfig& camera, const FilmConfig& film);

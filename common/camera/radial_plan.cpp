@@ -11,8 +11,10 @@ namespace lensbake::camera {
 
 const char* to_string(SamplePlan plan) {
     switch (plan) {
-        case SamplePlan::pixel: return "pixel";
-        case SamplePlan::radial: return "radial";
+        case SamplePlan::pixel:
+            return "pixel";
+        case SamplePlan::radial:
+            return "radial";
     }
     return "?";
 }
@@ -29,8 +31,8 @@ RadialPlan make_radial_plan(const LensSetup& s, int spp) {
     plan.bin_width_mm = std::min(kRadialBinMaxWidthMm, 0.25 * pitch_mm);
     const double corner_mm = 0.5 * std::hypot(s.sensor_width_mm, s.sensor_height_mm);
     plan.bin_count = static_cast<std::uint32_t>(std::ceil(corner_mm / plan.bin_width_mm));
-    plan.bundle_size = static_cast<std::uint32_t>(std::clamp(spp, kRadialBundleMin,
-                                                             kRadialBundleMax));
+    plan.bundle_size =
+        static_cast<std::uint32_t>(std::clamp(spp, kRadialBundleMin, kRadialBundleMax));
     return plan;
 }
 
@@ -41,8 +43,8 @@ void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::ui
                            CameraRay* out) {
     const double r = radial_bin_centre_mm(plan, bin);
     const int band_count = static_cast<int>(lens.bands.size());
-    const int band = std::min(band_count - 1,
-                              static_cast<int>(r / lens.field_radius_mm * band_count));
+    const int band =
+        std::min(band_count - 1, static_cast<int>(r / lens.field_radius_mm * band_count));
     const PupilGrid& grid = lens.bands[static_cast<size_t>(band)];
     if (grid.open_cells.empty()) {  // no ray gets through from this radius
         std::fill(out, out + count, CameraRay{});
@@ -56,8 +58,8 @@ void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::ui
         for (int k = 0; k < n; ++k) {
             const sampling::SampleKey key{seed, bin,
                                           entry_begin + static_cast<std::uint32_t>(begin + k)};
-            const double pick = sampling::uniform(key, kBundleDimU) *
-                                static_cast<double>(grid.open_cells.size());
+            const double pick =
+                sampling::uniform(key, kBundleDimU) * static_cast<double>(grid.open_cells.size());
             const size_t index = std::min(grid.open_cells.size() - 1, static_cast<size_t>(pick));
             const double fx = pick - static_cast<double>(index);
             const double fy = sampling::uniform(key, kBundleDimV);
@@ -93,29 +95,6 @@ void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::ui
     }
 }
 
-RadialSample radial_sample(const LensSetup& s, const RadialPlan& plan, std::uint64_t seed, int x,
-                           int y, std::uint32_t sample) {
-    const std::uint32_t pixel = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(s.width) +
-                                static_cast<std::uint32_t>(x);
-    const sampling::SampleKey key{seed, pixel, sample};
-    // sensor point: exactly live_lens_rays's
-    const double u = (x + sampling::uniform(key, sampling::dim::film_x)) / s.width;
-    const double v = (y + sampling::uniform(key, sampling::dim::film_y)) / s.height;
-    const double px = -(u - 0.5) * s.sensor_width_mm;
-    const double py = (v - 0.5) * s.sensor_height_mm;
-    const double r = std::sqrt(px * px + py * py);
-    RadialSample out;
-    out.bin = std::min(plan.bin_count - 1, static_cast<std::uint32_t>(r / plan.bin_width_mm));
-    out.entry = std::min(plan.bundle_size - 1,
-                         static_cast<std::uint32_t>(sampling::uniform(key, sampling::dim::lens_u) *
-                                                    plan.bundle_size));
-    if (r > 0.0) {
-        out.cos_phi = px / r;
-        out.sin_phi = py / r;
-    }
-    return out;
-}
-
 LiveRadialLens::LiveRadialLens(const LiveLens& lens, int spp, std::uint64_t seed)
     : lens_(&lens),
       plan_(make_radial_plan(lens.setup, spp)),
@@ -123,7 +102,8 @@ LiveRadialLens::LiveRadialLens(const LiveLens& lens, int spp, std::uint64_t seed
       once_(new std::once_flag[plan_.bin_count]),
       ready_(new std::atomic<bool>[plan_.bin_count]),
       bundles_(plan_.bin_count) {
-    for (std::uint32_t b = 0; b < plan_.bin_count; ++b) ready_[b].store(false, std::memory_order_relaxed);
+    for (std::uint32_t b = 0; b < plan_.bin_count; ++b)
+        ready_[b].store(false, std::memory_order_relaxed);
 }
 
 const CameraRay* LiveRadialLens::bundle(std::uint32_t bin) const {
@@ -131,8 +111,8 @@ const CameraRay* LiveRadialLens::bundle(std::uint32_t bin) const {
     if (!ready_[bin].load(std::memory_order_acquire)) {  // first use: compute, once
         std::call_once(once_[bin], [&] {
             std::vector<CameraRay> entries(plan_.bundle_size);
-            radial_bundle_entries(*lens_, plan_, seed_, bin, 0,
-                                  static_cast<int>(plan_.bundle_size), entries.data());
+            radial_bundle_entries(*lens_, plan_, seed_, bin, 0, static_cast<int>(plan_.bundle_size),
+                                  entries.data());
             bundles_[bin] = std::move(entries);
             ready_[bin].store(true, std::memory_order_release);
         });
@@ -142,11 +122,10 @@ const CameraRay* LiveRadialLens::bundle(std::uint32_t bin) const {
 
 void live_radial_rays(const LiveRadialLens& lens, int x, int y, std::uint32_t sample_begin,
                       int count, CameraRay* out) {
-    for (int k = 0; k < count; ++k) {
-        const RadialSample s = radial_sample(lens.lens().setup, lens.plan(), lens.seed(), x, y,
-                                             sample_begin + static_cast<std::uint32_t>(k));
-        out[k] = rotate_about_axis(lens.bundle(s.bin)[s.entry], s.cos_phi, s.sin_phi);
-    }
+    radial_plan_rays(lens.lens().setup, lens.plan(), lens.seed(), x, y, sample_begin, count, out,
+                     [&](std::uint32_t bin, std::uint32_t entry) -> const CameraRay& {
+                         return lens.bundle(bin)[entry];
+                     });
 }
 
 }  // namespace lensbake::camera

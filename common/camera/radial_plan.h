@@ -25,7 +25,9 @@
 // |              |                                         | so they rarely share an entry        |
 // A 36 x 24 mm sensor at 1920 px across has an 18.75 um pitch: w = 2 um, 10 817 bins.
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -35,6 +37,7 @@
 
 #include "common/camera/camera_ray.h"
 #include "common/camera/live_lens.h"
+#include "common/sampling/random.h"
 
 namespace lensbake::camera {
 
@@ -52,9 +55,9 @@ inline constexpr int kRadialBundleMax = 1024;
 inline constexpr std::uint32_t kBundleDimU = 5, kBundleDimV = 6;
 
 struct RadialPlan {
-    double bin_width_mm = 0.0;     // w
-    std::uint32_t bin_count = 0;   // bins cover sensor radii [0, bin_count * w) >= the corner
-    std::uint32_t bundle_size = 0; // M entries per bin
+    double bin_width_mm = 0.0;      // w
+    std::uint32_t bin_count = 0;    // bins cover sensor radii [0, bin_count * w) >= the corner
+    std::uint32_t bundle_size = 0;  // M entries per bin
 };
 
 // The plan for a set-up and sample count (table above).
@@ -67,17 +70,38 @@ inline double radial_bin_centre_mm(const RadialPlan& plan, std::uint32_t bin) {
 // Entries [entry_begin, entry_begin + count) of bin `bin`'s bundle: rays for the sensor point
 // (r_b, 0, sensor_z), float32, weight 0 (and everything 0) where the lens blocks the ray.
 void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::uint64_t seed,
-                           std::uint32_t bin, std::uint32_t entry_begin, int count,
-                           CameraRay* out);
+                           std::uint32_t bin, std::uint32_t entry_begin, int count, CameraRay* out);
 
-// Where sample `sample` of pixel (x, y) takes its ray from, and the rotation to apply.
+// Where sample `sample` of pixel (x, y) takes its ray from, and the rotation to apply. Inline:
+// it runs once per camera sample, for live and cached radial rays alike.
 struct RadialSample {
     std::uint32_t bin = 0;
     std::uint32_t entry = 0;
     double cos_phi = 1.0, sin_phi = 0.0;  // azimuth of the jittered sensor point
 };
-RadialSample radial_sample(const LensSetup& setup, const RadialPlan& plan, std::uint64_t seed,
-                           int x, int y, std::uint32_t sample);
+inline RadialSample radial_sample(const LensSetup& s, const RadialPlan& plan, std::uint64_t seed,
+                                  int x, int y, std::uint32_t sample) {
+    const std::uint32_t pixel =
+        static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(s.width) +
+        static_cast<std::uint32_t>(x);
+    const sampling::SampleKey key{seed, pixel, sample};
+    // sensor point: exactly live_lens_rays's
+    const double u = (x + sampling::uniform(key, sampling::dim::film_x)) / s.width;
+    const double v = (y + sampling::uniform(key, sampling::dim::film_y)) / s.height;
+    const double px = -(u - 0.5) * s.sensor_width_mm;
+    const double py = (v - 0.5) * s.sensor_height_mm;
+    const double r = std::sqrt(px * px + py * py);
+    RadialSample out;
+    out.bin = std::min(plan.bin_count - 1, static_cast<std::uint32_t>(r / plan.bin_width_mm));
+    out.entry = std::min(plan.bundle_size - 1,
+                         static_cast<std::uint32_t>(sampling::uniform(key, sampling::dim::lens_u) *
+                                                    plan.bundle_size));
+    if (r > 0.0) {
+        out.cos_phi = px / r;
+        out.sin_phi = py / r;
+    }
+    return out;
+}
 
 // A bundle entry rotated about the optical axis by phi (computed in double, rounded to float).
 inline CameraRay rotate_about_axis(const CameraRay& ray, double cos_phi, double sin_phi) {
@@ -89,6 +113,20 @@ inline CameraRay rotate_about_axis(const CameraRay& ray, double cos_phi, double 
     out.d.x = static_cast<float>(cos_phi * dx - sin_phi * dy);
     out.d.y = static_cast<float>(sin_phi * dx + cos_phi * dy);
     return out;
+}
+
+// Samples [sample_begin, sample_begin + count) of pixel (x, y) under the radial plan, with bundle
+// entries from `entry(bin, j)` (a const CameraRay&): the one loop that live and cached radial
+// rays share.
+template <class EntrySource>
+inline void radial_plan_rays(const LensSetup& setup, const RadialPlan& plan, std::uint64_t seed,
+                             int x, int y, std::uint32_t sample_begin, int count, CameraRay* out,
+                             EntrySource&& entry) {
+    for (int k = 0; k < count; ++k) {
+        const RadialSample s =
+            radial_sample(setup, plan, seed, x, y, sample_begin + static_cast<std::uint32_t>(k));
+        out[k] = rotate_about_axis(entry(s.bin, s.entry), s.cos_phi, s.sin_phi);
+    }
 }
 
 // The radial plan traced live: each bin's bundle is computed on first use and kept (at most

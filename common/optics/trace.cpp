@@ -1,5 +1,7 @@
 #include "common/optics/trace.h"
 
+#include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -7,10 +9,14 @@ namespace lensbake::optics {
 
 const char* to_string(Blocked reason) {
     switch (reason) {
-        case Blocked::none: return "none";
-        case Blocked::aperture: return "aperture";
-        case Blocked::tir: return "tir";
-        case Blocked::miss: return "miss";
+        case Blocked::none:
+            return "none";
+        case Blocked::aperture:
+            return "aperture";
+        case Blocked::tir:
+            return "tir";
+        case Blocked::miss:
+            return "miss";
     }
     return "unknown";
 }
@@ -19,15 +25,14 @@ template <class Real>
 TraceLens<Real> make_trace_lens(const Prescription& p) {
     TraceLens<Real> lens;
     lens.surfaces.reserve(p.surfaces.size());
-    double z_mm = 0.0;
     for (size_t i = 0; i < p.surfaces.size(); ++i) {
         const Surface& s = p.surfaces[i];
-        const double radius_mm = s.is_stop ? 0.0 : s.radius_mm;
+        const double radius_mm = s.is_stop ? 0.0 : s.radius_mm;  // the diaphragm is planar
         const double semi_mm = 0.5 * s.aperture_diameter_mm;
         const double n_front = n_in_front(p, i);
         const double n_back = n_behind(p, i);
         TraceSurface<Real> t;
-        t.z_vertex_mm = static_cast<Real>(z_mm);
+        t.z_vertex_mm = static_cast<Real>(vertex_z_mm(p, i));
         t.radius_mm = static_cast<Real>(radius_mm);
         t.semi_aperture_sq_mm2 = static_cast<Real>(semi_mm * semi_mm);
         t.n_front = static_cast<Real>(n_front);
@@ -38,7 +43,6 @@ TraceLens<Real> make_trace_lens(const Prescription& p) {
         t.eta_to_image = static_cast<Real>(n_front / n_back);
         t.eta_to_image_sq = static_cast<Real>((n_front / n_back) * (n_front / n_back));
         lens.surfaces.push_back(t);
-        z_mm += s.thickness_mm;
     }
     return lens;
 }
@@ -136,10 +140,9 @@ TraceResult<Real> trace(const TraceLens<Real>& lens, LensRay<Real> ray,
         const int i = to_object ? n - 1 - k : k;
         const TraceSurface<Real>& s = lens.surfaces[i];
         const SurfaceHit<Real> h =
-            to_object ? hit_and_refract(s, s.eta_to_object, s.eta_to_object_sq, ox, oy, oz, dx,
-                                        dy, dz)
-                      : hit_and_refract(s, s.eta_to_image, s.eta_to_image_sq, ox, oy, oz, dx, dy,
-                                        dz);
+            to_object
+                ? hit_and_refract(s, s.eta_to_object, s.eta_to_object_sq, ox, oy, oz, dx, dy, dz)
+                : hit_and_refract(s, s.eta_to_image, s.eta_to_image_sq, ox, oy, oz, dx, dy, dz);
         Blocked reason = Blocked::none;
         if (!h.hit) {
             reason = Blocked::miss;
@@ -204,6 +207,8 @@ TraceResult<Real> trace_to_image(const TraceLens<Real>& lens, LensRay<Real> ray,
 LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES
 void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int count) {
     constexpr int N = kTraceBatch;
+    assert(count >= 0 && count <= N);
+    count = std::clamp(count, 0, N);  // never write past the batch, even for a caller's bug
     constexpr std::int64_t kPassing = 0;
     alignas(64) double ox[N], oy[N], oz[N], dx[N], dy[N], dz[N];
     alignas(64) std::int64_t status[N];  // 0 = still passing, else the Blocked reason
@@ -237,10 +242,7 @@ void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int c
                 hit_and_refract(s, eta, eta_sq, ox[l], oy[l], oz[l], dx[l], dy[l], dz[l]);
             px[l] = h.px, py[l] = h.py, pz[l] = h.pz;
             qx[l] = h.dx, qy[l] = h.dy, qz[l] = h.dz;
-            reason[l] = !h.hit        ? miss
-                        : !h.inside    ? aperture
-                        : !h.refracted ? tir
-                                       : kPassing;
+            reason[l] = !h.hit ? miss : !h.inside ? aperture : !h.refracted ? tir : kPassing;
         }
         for (int l = 0; l < N; ++l) {
             const bool passing = status[l] == kPassing;

@@ -5,12 +5,22 @@
 // and travels toward the object (dz < 0) and refracts it through every surface from the last
 // to the first; trace_to_image() goes the other way. Both intersect each surface on the
 // hemisphere next to its vertex, apply vector Snell's law (normals may face either way),
-// detect total internal reflection and clip against every surface's clear aperture.
+// detect total internal reflection and clip against every surface's clear aperture (the rim
+// included). Which of a sphere's two intersections is "next to the vertex" follows the sign of
+// dz, as in pbrt: for dz < 0 the far one when R > 0, the near one when R < 0, and the other
+// way round for dz > 0; so a ray must travel the way it is traced (a ray leaving the first
+// surface with dz >= 0, which can happen at grazing exits, cannot be traced back).
+//
+// The direction given need not be normalised; results carry a unit direction. Ray-surface
+// intersection uses the sphere through the vertex in vertex-relative form,
+// c (x^2 + y^2 + z^2) - 2 z = 0 (c = 1/R), and the cancellation-free root, so planes (c = 0)
+// and nearly flat surfaces (R = 1e9 mm) take the same path without loss.
 //
 // The scalar tracer is templated on the precision (double is the reference, float exists to
 // measure drift). The batched tracer (trace_batch_to_object) runs kTraceBatch rays at a time
 // in structure-of-arrays form with masked lanes so that the compiler vectorises it; it does
-// exactly the same arithmetic as the scalar double tracer, so the two agree bit for bit.
+// exactly the same arithmetic as the scalar double tracer, so the two agree bit for bit
+// (positions, directions, blocked_at and reason; -ffp-contract=off keeps FMAs out of both).
 
 #include <cstdint>
 #include <vector>
@@ -35,10 +45,10 @@ struct TraceSurface {
     Real n_front = 1;               // index in front of (object side of) the surface
     Real n_behind = 1;              // index behind (image side of) the surface
     // derived
-    Real curvature_per_mm = 0;      // 1 / radius; 0 = planar
-    Real eta_to_object = 1;         // n_behind / n_front: refraction toward the object
+    Real curvature_per_mm = 0;  // 1 / radius; 0 = planar
+    Real eta_to_object = 1;     // n_behind / n_front: refraction toward the object
     Real eta_to_object_sq = 1;
-    Real eta_to_image = 1;          // n_front / n_behind: refraction toward the sensor
+    Real eta_to_image = 1;  // n_front / n_behind: refraction toward the sensor
     Real eta_to_image_sq = 1;
 };
 
@@ -61,8 +71,8 @@ struct LensRay {
 // or the start), with its direction normalised.
 template <class Real>
 struct TraceResult {
-    LensRay<Real> ray;                 // after the last surface traced: origin on it, unit d
-    int blocked_at = -1;               // 0-based surface row that stopped the ray, -1 = passed
+    LensRay<Real> ray;    // after the last surface traced: origin on it, unit d
+    int blocked_at = -1;  // 0-based surface row that stopped the ray, -1 = passed
     Blocked reason = Blocked::none;
     bool passed() const { return reason == Blocked::none; }
 };
@@ -80,6 +90,8 @@ TraceResult<Real> trace_to_image(const TraceLens<Real>& lens, LensRay<Real> ray,
                                  std::vector<glm::dvec3>* path = nullptr);
 
 // --- batched tracer ---------------------------------------------------------------------------
+// 32 lanes: four 512-bit vectors in flight hide the latency of each lane's chain of divisions
+// and square roots (16 lanes measured 15 % slower, 64 lanes 8 % slower; docs/BENCHMARKS.md).
 inline constexpr int kTraceBatch = 32;
 
 struct RayBatch {
@@ -92,5 +104,19 @@ struct RayBatch {
 // Traces lanes [0, count) of `batch` sensor side -> object side, in place. Results are
 // identical to trace_to_object<double> for each lane.
 void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int count = kTraceBatch);
+
+// Lane access for code that fills a batch from rays and reads the results back.
+inline void set_lane(RayBatch& batch, int lane, const LensRay<double>& ray) {
+    batch.ox[lane] = ray.o.x, batch.oy[lane] = ray.o.y, batch.oz[lane] = ray.o.z;
+    batch.dx[lane] = ray.d.x, batch.dy[lane] = ray.d.y, batch.dz[lane] = ray.d.z;
+}
+inline TraceResult<double> lane_result(const RayBatch& batch, int lane) {
+    TraceResult<double> r;
+    r.ray.o = {batch.ox[lane], batch.oy[lane], batch.oz[lane]};
+    r.ray.d = {batch.dx[lane], batch.dy[lane], batch.dz[lane]};
+    r.blocked_at = batch.blocked_at[lane];
+    r.reason = batch.reason[lane];
+    return r;
+}
 
 }  // namespace lensbake::optics
