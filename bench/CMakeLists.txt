@@ -11,3 +11,7 @@ endforeach()
 # Stress run of the exact lens tracer (bench/lens_stress.h): build/bin/lens_stress --help
 add_executable(lens_stress lens_stress.cpp)
 target_link_libraries(lens_stress PRIVATE lensbake_common CLI11::CLI11)
+
+# Relative illumination across the image (docs/falloff.svg): build/bin/lens_falloff --help
+add_executable(lens_falloff lens_falloff.cpp)
+target_link_libraries(lens_falloff PRIVATE lensbake_common CLI11::CLI11)
