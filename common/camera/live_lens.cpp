@@ -205,10 +205,11 @@ void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
     for (int begin = 0; begin < count; begin += optics::kTraceBatch) {
         const int n = std::min(optics::kTraceBatch, count - begin);
         for (int k = 0; k < n; ++k) {
-            const sampling::SampleKey key{seed, pixel, sample_begin + static_cast<std::uint32_t>(begin + k)};
+            const sampling::SampleHasher rng(
+                {seed, pixel, sample_begin + static_cast<std::uint32_t>(begin + k)});
             // sensor point: uniform in the pixel
-            const double u = (x + sampling::uniform(key, sampling::dim::film_x)) / s.width;
-            const double v = (y + sampling::uniform(key, sampling::dim::film_y)) / s.height;
+            const double u = (x + rng.uniform(sampling::dim::film_x)) / s.width;
+            const double v = (y + rng.uniform(sampling::dim::film_y)) / s.height;
             const glm::dvec2 p = sensor_point(s, u, v);
             const double r = std::hypot(p.x, p.y);
             const int band = std::min(kRadialBands - 1,
@@ -221,11 +222,11 @@ void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
                 continue;
             }
             // pupil point: uniform over the band's open cells, then rotated to p's azimuth
-            const double pick = sampling::uniform(key, sampling::dim::lens_u) *
+            const double pick = rng.uniform(sampling::dim::lens_u) *
                                 static_cast<double>(grid.open_cells.size());
             const size_t index = std::min(grid.open_cells.size() - 1, static_cast<size_t>(pick));
             const double fx = pick - static_cast<double>(index);
-            const double fy = sampling::uniform(key, sampling::dim::lens_v);
+            const double fy = rng.uniform(sampling::dim::lens_v);
             const int cx = static_cast<int>(grid.open_cells[index] % kPupilGridCells);
             const int cy = static_cast<int>(grid.open_cells[index] / kPupilGridCells);
             const double qx = grid.x0_mm + (cx + fx) * grid.cell_w_mm;

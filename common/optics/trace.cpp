@@ -204,11 +204,13 @@ TraceResult<Real> trace_to_image(const TraceLens<Real>& lens, LensRay<Real> ray,
 #define LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES
 #endif
 
-LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES
-void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int count) {
-    constexpr int N = kTraceBatch;
-    assert(count >= 0 && count <= N);
-    count = std::clamp(count, 0, N);  // never write past the batch, even for a caller's bug
+namespace {
+
+// The batch tracer for N lanes (N <= kTraceBatch). Every lane does the same arithmetic whatever
+// N is, so results do not depend on how many rays share a batch.
+template <int N>
+LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES void trace_lanes_to_object(const TraceLens<double>& lens,
+                                                                 RayBatch& batch, int count) {
     constexpr std::int64_t kPassing = 0;
     alignas(64) double ox[N], oy[N], oz[N], dx[N], dy[N], dz[N];
     alignas(64) std::int64_t status[N];  // 0 = still passing, else the Blocked reason
@@ -269,6 +271,18 @@ void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int c
         batch.blocked_at[l] = static_cast<std::int32_t>(stopped_at[l]);
         batch.reason[l] = static_cast<Blocked>(status[l]);
     }
+}
+
+}  // namespace
+
+void trace_batch_to_object(const TraceLens<double>& lens, RayBatch& batch, int count) {
+    assert(count >= 0 && count <= kTraceBatch);
+    count = std::clamp(count, 0, kTraceBatch);  // never write past the batch, even for a bug
+    // Partly filled batches (the renderer asks for 16 samples at a time) trace only the lanes
+    // they need, rounded up to a vector's worth.
+    if (count <= 8) return trace_lanes_to_object<8>(lens, batch, count);
+    if (count <= 16) return trace_lanes_to_object<16>(lens, batch, count);
+    trace_lanes_to_object<kTraceBatch>(lens, batch, count);
 }
 
 template TraceLens<float> make_trace_lens<float>(const Prescription&);

@@ -22,20 +22,41 @@ inline std::uint64_t mix64(std::uint64_t z) {
     return z ^ (z >> 31);
 }
 
+// The part of the hash that depends only on (seed, pixel, sample): computed once when many
+// dimensions of one sample are drawn. hash(d) == hash_key(key, d) for every d.
+class SampleHasher {
+public:
+    explicit SampleHasher(const SampleKey& key)
+        : prefix_(mix64(mix64(key.seed + 0x9e3779b97f4a7c15ull) ^
+                        ((std::uint64_t{key.pixel} << 32) | key.sample))) {}
+    std::uint64_t hash(std::uint32_t dimension) const {
+        return mix64(prefix_ ^ (std::uint64_t{dimension} * 0x9e3779b97f4a7c15ull));
+    }
+    // Uniform double in [0, 1) with 53 random bits.
+    double uniform(std::uint32_t dimension) const {
+        return static_cast<double>(hash(dimension) >> 11) * 0x1.0p-53;
+    }
+    // Uniform float in [0, 1) with 24 random bits.
+    float uniform_f(std::uint32_t dimension) const {
+        return static_cast<float>(hash(dimension) >> 40) * 0x1.0p-24f;
+    }
+
+private:
+    std::uint64_t prefix_;
+};
+
 inline std::uint64_t hash_key(const SampleKey& key, std::uint32_t dimension) {
-    std::uint64_t h = mix64(key.seed + 0x9e3779b97f4a7c15ull);
-    h = mix64(h ^ ((std::uint64_t{key.pixel} << 32) | key.sample));
-    return mix64(h ^ (std::uint64_t{dimension} * 0x9e3779b97f4a7c15ull));
+    return SampleHasher(key).hash(dimension);
 }
 
 // Uniform double in [0, 1) with 53 random bits.
 inline double uniform(const SampleKey& key, std::uint32_t dimension) {
-    return static_cast<double>(hash_key(key, dimension) >> 11) * 0x1.0p-53;
+    return SampleHasher(key).uniform(dimension);
 }
 
 // Uniform float in [0, 1) with 24 random bits.
 inline float uniform_f(const SampleKey& key, std::uint32_t dimension) {
-    return static_cast<float>(hash_key(key, dimension) >> 40) * 0x1.0p-24f;
+    return SampleHasher(key).uniform_f(dimension);
 }
 
 // Dimension numbering, so that cameras and the integrator never reuse a stream.
