@@ -46,6 +46,18 @@ inline bool occluded(const Integrator& in, const glm::vec3& o, const glm::vec3& 
     return ray.tfar == -kInfinity;
 }
 
+// Is the segment from a (offset) surface origin to a point on a light blocked? The ray stops a
+// light-side offset short of the target, so that the light's own surface never counts as an
+// occluder however far the scene lies from the origin.
+inline bool segment_occluded(const Integrator& in, const glm::vec3& origin,
+                             const glm::vec3& target) {
+    const glm::vec3 d = target - origin;
+    const float length = std::sqrt(glm::dot(d, d));
+    const float t_far = length - ray_offset(target);
+    if (!(t_far > 0.0f)) return false;
+    return occluded(in, origin, d / length, t_far);
+}
+
 // Irradiance-like sum over the lights at p: sum of L cos / pdf per light (one sample each), so
 // that reflected radiance = albedo / pi * sum. n_s, n_g: shading and geometric normals on the
 // side the light must arrive from.
@@ -66,7 +78,7 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 const float cos_s = glm::dot(n_s, wi);
                 if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;  // behind the surface
                 ++rays;
-                if (occluded(in, origin, wi, dist * (1.0f - 1e-4f))) break;
+                if (segment_occluded(in, origin, light.position)) break;
                 sum += light.emission * (cos_s / dist2);  // E = I cos / r^2
                 break;
             }
@@ -88,7 +100,7 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 const float cos_l = -glm::dot(light.normal, wi);
                 if (cos_s <= 0.0f || cos_l <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
                 ++rays;
-                if (occluded(in, origin, wi, dist * (1.0f - 1e-4f))) break;
+                if (segment_occluded(in, origin, p + q)) break;
                 // area sampling: L cos_s cos_l / r^2 / (1 / A)
                 sum += light.emission * (cos_s * cos_l * light.area_m2 / dist2);
                 break;
@@ -119,7 +131,7 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 const float off2 = std::max(0.0f, dist2 - along * along);
                 const float t_hit = along - std::sqrt(std::max(0.0f, r2 - off2));
                 ++rays;
-                if (occluded(in, origin, wi, t_hit * (1.0f - 1e-4f))) break;
+                if (segment_occluded(in, origin, p + wi * t_hit)) break;
                 sum += light.emission * (cos_s * 2.0f * kPi * one_minus_cos_max);
                 break;
             }

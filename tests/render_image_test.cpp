@@ -202,36 +202,41 @@ TEST_CASE("render: a diffuse plane under a constant sky reflects albedo * L", "[
 TEST_CASE("render: direct light from point, sphere and quad lights matches closed forms",
           "[render]") {
     // The camera looks at the origin of a diffuse plane (albedo 0.5) from the side; its single
-    // pixel covers about 0.1 mm there. Each light is centred 1 m above the origin.
+    // pixel covers about 0.1 mm there. Each light is centred 1 m above the origin. The whole
+    // scene also moves 200 m along x, where ray origins are offset by ~4 mm: the shadow ray must
+    // still end short of the light's own surface.
+    const double tx = GENERATE(0.0, 200.0);
     const double albedo = 0.5;
     std::string light;
     double expected = 0.0;
     SECTION("point light: L = albedo / pi * I / h^2") {
-        light = R"({"type": "point", "position": [0, 1, 0], "intensity": 3})";
+        light = fmt::format(R"({{"type": "point", "position": [{}, 1, 0], "intensity": 3}})", tx);
         expected = albedo / kPi * 3.0;
     }
     SECTION("sphere light: E = pi L sin^2(theta), sin(theta) = r / h") {
-        light = R"({"type": "sphere", "center": [0, 1, 0], "radius": 0.3, "radiance": 4})";
+        light = fmt::format(
+            R"({{"type": "sphere", "center": [{}, 1, 0], "radius": 0.3, "radiance": 4}})", tx);
         expected = albedo / kPi * (kPi * 4.0 * 0.09);
     }
     SECTION("quad light: E = pi L F, F for a square above the point (four corner rectangles)") {
         // F(corner rectangle a x b at height h) = 1 / (2 pi) (X / sqrt(1 + X^2) atan(Y /
         // sqrt(1 + X^2)) + Y / sqrt(1 + Y^2) atan(X / sqrt(1 + Y^2))), X = a / h, Y = b / h
-        light =
-            R"({"type": "quad", "corner": [-0.5, 1, -0.5], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1], "radiance": 2})";
+        light = fmt::format(
+            R"({{"type": "quad", "corner": [{}, 1, -0.5], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1], "radiance": 2}})",
+            tx - 0.5);
         // cross(edge_u, edge_v) = (0, -1, 0): it faces the plane
         const double X = 0.5, s = std::sqrt(1.0 + X * X);
         const double f_corner = 1.0 / (2.0 * kPi) * 2.0 * (X / s * std::atan(X / s));
         expected = albedo / kPi * (kPi * 2.0 * 4.0 * f_corner);
     }
-    const RenderResult r = render_text(R"({
-        "camera": {"type": "pinhole", "sensor_mm": [0.05, 0.05], "focal_length_mm": 100,
-                   "position": [0, 0.5, 2], "look_at": [0, 0, 0]},
-        "film": {"width": 1, "height": 1, "spp": 4096},
-        "materials": {"m": {"type": "diffuse", "albedo": 0.5}},
-        "shapes": [{"type": "plane", "material": "m"}],
-        "lights": [)" + light + "]}");
-    CAPTURE(light);
+    const RenderResult r = render_text(fmt::format(R"({{
+        "camera": {{"type": "pinhole", "sensor_mm": [0.05, 0.05], "focal_length_mm": 100,
+                   "position": [{}, 0.5, 2], "look_at": [{}, 0, 0]}},
+        "film": {{"width": 1, "height": 1, "spp": 4096}},
+        "materials": {{"m": {{"type": "diffuse", "albedo": 0.5}}}},
+        "shapes": [{{"type": "plane", "point": [{}, 0, 0], "material": "m"}}],
+        "lights": [)", tx, tx, tx) + light + "]}");
+    CAPTURE(light, tx);
     CHECK(r.image.at(0, 0).r == Approx(expected).epsilon(0.02));
 }
 
