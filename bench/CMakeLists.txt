@@ -15,3 +15,12 @@ target_link_libraries(lens_stress PRIVATE lensbake_common CLI11::CLI11)
 # Relative illumination across the image (docs/falloff.svg): build/bin/lens_falloff --help
 add_executable(lens_falloff lens_falloff.cpp)
 target_link_libraries(lens_falloff PRIVATE lensbake_common CLI11::CLI11)
+
+# Lens cache figures (docs/BENCHMARKS.md, "Lens cache"): build/bin/image_compare REF IMG...,
+# build/bin/camera_rays_time SCENE [--cache ...] [--plan ...] (the camera's share of a render)
+add_executable(image_compare image_compare.cpp)
+target_link_libraries(image_compare PRIVATE lensbake_common CLI11::CLI11)
+if(TARGET lensbake_render)
+    add_executable(camera_rays_time camera_rays_time.cpp)
+    target_link_libraries(camera_rays_time PRIVATE lensbake_render CLI11::CLI11)
+endif()

@@ -5,11 +5,13 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
 #include "common/image/image_io.h"
+#include "render/bench.h"
 #include "render/progress.h"
 #include "render/renderer.h"
 #include "render/scene_camera.h"
@@ -42,7 +44,8 @@ int run(int argc, char** argv) {
     app.add_option("--out", out_path, "output image: .exr, .pfm or .png (default out/<scene>.png)");
     app.add_option("--width", width, "image width in pixels")->check(CLI::Range(1, 16384));
     app.add_option("--height", height, "image height in pixels")->check(CLI::Range(1, 16384));
-    app.add_option("--spp", spp, "camera samples per pixel")->check(CLI::Range(1, 1000000));
+    auto* spp_option =
+        app.add_option("--spp", spp, "camera samples per pixel")->check(CLI::Range(1, 1000000));
     app.add_option("--seed", seed, "seed of every random decision");
     app.add_option("--threads", threads, "threads (default: every core)")
         ->check(CLI::Range(1, 4096));
@@ -58,6 +61,41 @@ int run(int argc, char** argv) {
         ->check(CLI::PositiveNumber)
         ->excludes(aperture_option);
     app.add_option("--exposure", exposure, "PNG exposure, stops");
+    // the realistic camera's rays: a lens cache or live tracing (render/lens_source.h)
+    render::LensSourceOptions lens_options;
+    lens_options.cache = "auto";
+    std::string plan_name = "pixel";
+    auto* cache_option =
+        app.add_option("--cache", lens_options.cache,
+                       "lens cache: auto (the camera's in caches/, if baked), off, or a file")
+            ->capture_default_str();
+    auto* plan_option = app.add_option("--plan", plan_name, "realistic camera's sample plan")
+                            ->check(CLI::IsMember({"pixel", "radial"}))
+                            ->capture_default_str();
+    // adaptive sampling (render/adaptive.h, docs/adaptive-sampling.md)
+    bool adaptive = false, aov = false;
+    std::optional<double> target_error;
+    std::optional<int> min_spp, max_spp;
+    auto* adaptive_flag = app.add_flag(
+        "--adaptive", adaptive,
+        "adaptive sampling: each pixel stops when its relative error estimate is below "
+        "--target-error");
+    app.add_option("--target-error", target_error,
+                   "adaptive: relative standard error at which a pixel stops (default 0.01)")
+        ->check(CLI::NonNegativeNumber)
+        ->needs(adaptive_flag);
+    app.add_option("--min-spp", min_spp,
+                   "adaptive: no pixel stops before this many samples (default 64)")
+        ->check(CLI::Range(1, 1000000))
+        ->needs(adaptive_flag);
+    app.add_option("--max-spp", max_spp,
+                   "adaptive: most samples per pixel (default: the scene's spp)")
+        ->check(CLI::Range(1, 1000000))
+        ->needs(adaptive_flag)
+        ->excludes(spp_option);
+    app.add_flag("--aov", aov,
+                 "also write NAME.spp.png/.exr (samples per pixel) and NAME.error.png/.exr "
+                 "(error estimate) beside the image");
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -83,6 +121,7 @@ int run(int argc, char** argv) {
         cam.sensor_height_mm = cam.sensor_width_mm * film.height / film.width;
     }
     if (spp) film.spp = *spp;
+    if (max_spp) film.spp = *max_spp;  // adaptive: the passes and the cache key follow it
     if (seed) film.seed = *seed;
     if (exposure) film.exposure_stops = *exposure;
     if (!camera_type.empty()) cam.type = *camera::camera_type_from_string(camera_type);
@@ -104,8 +143,15 @@ int run(int argc, char** argv) {
         return fail(fmt::format("--out: {}: expected a .exr, .pfm or .png file name", out_path));
 
     const auto camera_start = std::chrono::steady_clock::now();
-    auto camera = render::make_scene_camera(cam, film, scene.file);
+    lens_options.cache_given = cache_option->count() > 0;
+    lens_options.plan_given = plan_option->count() > 0;
+    lens_options.plan = *camera::sample_plan_from_string(plan_name);
+    lens_options.cached.on_problem = [](const std::string& m) {
+        fmt::print(stderr, "render: {}\n", m);
+    };
+    auto camera = render::make_scene_camera(cam, film, scene.file, lens_options);
     if (!camera) return fail(camera.error());
+    for (const std::string& note : camera->notes) fmt::print(stderr, "render: {}\n", note);
     const double camera_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - camera_start).count();
 
@@ -113,6 +159,12 @@ int run(int argc, char** argv) {
     render::ProgressBar progress;
     render::RenderOptions options;
     options.threads = threads.value_or(0);
+    options.adaptive.enabled = adaptive;
+    if (target_error) options.adaptive.target_error = *target_error;
+    if (min_spp) options.adaptive.min_spp = *min_spp;
+    if (adaptive && options.adaptive.min_spp > film.spp)
+        return fail(fmt::format("--min-spp {} is more than the most samples per pixel, {}",
+                                options.adaptive.min_spp, film.spp));
     if (progress.enabled())
         options.on_progress = [&](int done, int total, std::uint64_t rays) {
             progress.update(done, total, rays);
@@ -120,6 +172,12 @@ int run(int argc, char** argv) {
     auto rendered = render::render(scene, *camera, options);
     progress.finish();
     if (!rendered) return fail(rendered.error());
+    if (auto again = render::prepare_rerender(*camera); !again) return fail(again.error());
+    else if (*again) {  // the cache failed mid-render: its live fallback is ready now
+        fmt::print(stderr, "render: rendering again, the cache's failed rays traced live\n");
+        rendered = render::render(scene, *camera, options);
+        if (!rendered) return fail(rendered.error());
+    }
 
     const std::filesystem::path parent = std::filesystem::path(out_path).parent_path();
     std::error_code ec;
@@ -130,6 +188,17 @@ int run(int argc, char** argv) {
     write_options.exposure_stops = static_cast<float>(film.exposure_stops);
     if (auto written = image::write_image(out_path, rendered->image, write_options); !written)
         return fail(written.error());
+    std::string aov_note;
+    if (aov) {
+        const auto scales = render::aov_scales(film.spp, options.adaptive.target_error);
+        auto aov_files = render::write_sampling_aovs(out_path, rendered->aovs, scales);
+        if (!aov_files) return fail(aov_files.error());
+        aov_note = fmt::format(
+            "render: wrote {} and {} (samples per pixel, viridis, log {:g} .. {:g}), {} and {} "
+            "(relative error, viridis, log {:g} .. {:g})\n",
+            aov_files->spp_png, aov_files->spp_exr, scales.spp_min, scales.spp_max,
+            aov_files->error_png, aov_files->error_exr, scales.error_min, scales.error_max);
+    }
 
     const render::RenderStats& s = rendered->stats;
     const double wall =
@@ -140,11 +209,18 @@ int run(int argc, char** argv) {
                                           static_cast<double>(s.camera_samples))
             : std::string("n/a");
     fmt::print("render: wrote {}\n", out_path);
+    fmt::print("{}", aov_note);
+    const std::string spp_text =
+        adaptive ? fmt::format("adaptive {:.1f} spp mean (max {}, target {:g}, {:.1f} % converged)",
+                               s.mean_spp, film.spp, options.adaptive.target_error,
+                               100.0 * s.converged_fraction)
+                 : fmt::format("{} spp", film.spp);
     fmt::print(
-        "render: {} {}x{} {} spp | {} ({}) | cache: none | threads {} | {:.2f} s "
+        "render: {} {}x{} {} | {} ({}) | cache: {} | threads {} | {:.2f} s "
         "(camera {:.2f} s, scene {:.2f} s, tracing {:.2f} s) | {} camera rays, {} rays, "
         "{:.2f} M rays/s | lens blocked {}\n",
-        scene.name, film.width, film.height, film.spp, camera->mode, camera->description, s.threads,
+        scene.name, film.width, film.height, spp_text, camera->mode, camera->description,
+        render::cache_summary(*camera), s.threads,
         wall, camera_seconds, s.build_seconds, s.render_seconds, millions(s.camera_rays),
         millions(s.rays),
         s.render_seconds > 0.0 ? static_cast<double>(s.rays) / s.render_seconds * 1e-6 : 0.0,
@@ -153,6 +229,8 @@ int run(int argc, char** argv) {
 }
 
 int main(int argc, char** argv) {
+    if (argc > 1 && std::string_view(argv[1]) == "bench")
+        return lensbake::render::run_bench(argc - 1, argv + 1);
     try {
         return run(argc, argv);
     } catch (const std::exception& e) {  // out of memory and the like: a message, not a crash

@@ -25,10 +25,11 @@ struct TileCounters {
     std::uint64_t rays = 0;
 };
 
-// One pixel: all its samples, in order. Each chunk's camera rays go to Embree as one coherent
-// packet; blocked samples (weight 0) are inactive lanes and cost no scene ray.
-glm::vec3 render_pixel(const Integrator& in, const SceneCamera& cam, const camera::FilmConfig& film,
-                       int x, int y, TileCounters& counters) {
+// One pixel: its samples [sums.samples, sample_end), in order, added to its sums. Each chunk's
+// camera rays go to Embree as one coherent packet; blocked samples (weight 0) are inactive lanes
+// and cost no scene ray.
+void render_pixel(const Integrator& in, const SceneCamera& cam, const camera::FilmConfig& film,
+                  int x, int y, std::uint32_t sample_end, PixelSums& sums, TileCounters& counters) {
     static_assert(kChunk == 16, "the camera packet is an RTCRayHit16");
     camera::CameraRay rays[kChunk];
     alignas(64) RTCRayHit16 packet;
@@ -38,10 +39,11 @@ glm::vec3 render_pixel(const Integrator& in, const SceneCamera& cam, const camer
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    glm::dvec3 sum(0.0);
-    for (int begin = 0; begin < film.spp; begin += kChunk) {
-        const int n = std::min(kChunk, film.spp - begin);
-        camera_rays(cam, film.seed, x, y, static_cast<std::uint32_t>(begin), n, rays);
+    glm::dvec3 sum = sums.sum;
+    double sum_y2 = sums.sum_y2;
+    for (std::uint32_t begin = sums.samples; begin < sample_end; begin += kChunk) {
+        const int n = static_cast<int>(std::min<std::uint32_t>(kChunk, sample_end - begin));
+        camera_rays(cam, film.seed, x, y, begin, n, rays);
         for (int k = 0; k < kChunk; ++k) {
             valid[k] = k < n && rays[k].weight != 0.0f ? -1 : 0;
             glm::vec3 o(0.0f), d(0.0f, 0.0f, -1.0f);
@@ -74,12 +76,16 @@ glm::vec3 render_pixel(const Integrator& in, const SceneCamera& cam, const camer
             const RayHit hit{packet.ray.tfar[k],      packet.hit.geomID[k], packet.hit.primID[k],
                              packet.hit.instID[0][k], packet.hit.u[k],      packet.hit.v[k]};
             const SampleStream samples(
-                sampling::SampleKey{film.seed, pixel, static_cast<std::uint32_t>(begin + k)});
+                sampling::SampleKey{film.seed, pixel, begin + static_cast<std::uint32_t>(k)});
             const glm::vec3 l = radiance(in, o, d, hit, samples, counters.rays);
-            sum += glm::dvec3(l) * static_cast<double>(rays[k].weight);
+            const glm::dvec3 c = glm::dvec3(l) * static_cast<double>(rays[k].weight);
+            sum += c;
+            sum_y2 += luminance_d(c) * luminance_d(c);
         }
     }
-    return glm::vec3(sum / static_cast<double>(film.spp));
+    sums.sum = sum;
+    sums.sum_y2 = sum_y2;
+    sums.samples = std::max(sums.samples, sample_end);
 }
 
 }  // namespace
@@ -106,43 +112,61 @@ tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCa
     const Integrator integrator = make_integrator(scene, *geometry);
     const auto t1 = Clock::now();
 
-    const int tiles_x = (film.width + kTileSize - 1) / kTileSize;
-    const int tiles_y = (film.height + kTileSize - 1) / kTileSize;
-    const int tiles = tiles_x * tiles_y;
+    AdaptiveState sampler = make_adaptive_state(film.width, film.height, film.spp, kTileSize,
+                                                options.adaptive, film.exposure_stops);
+    const int tiles_x = sampler.tiles_x;
+    const int tiles = tiles_x * sampler.tiles_y;
+    const int work = tiles * static_cast<int>(sampler.passes.size());  // tile-passes
     std::atomic<std::uint64_t> blocked{0}, camera_rays{0}, rays{0};
     std::atomic<int> tiles_done{0};
     std::mutex progress_mutex;
-    arena.execute([&] {
-        tbb::parallel_for(
-            tbb::blocked_range<int>(0, tiles, 1),
-            [&](const tbb::blocked_range<int>& range) {
-                for (int tile = range.begin(); tile != range.end(); ++tile) {
-                    const int x0 = (tile % tiles_x) * kTileSize;
-                    const int y0 = (tile / tiles_x) * kTileSize;
-                    const int x1 = std::min(film.width, x0 + kTileSize);
-                    const int y1 = std::min(film.height, y0 + kTileSize);
-                    TileCounters counters;
-                    for (int y = y0; y < y1; ++y)
-                        for (int x = x0; x < x1; ++x)
-                            result.image.at(x, y) =
-                                render_pixel(integrator, cam, film, x, y, counters);
-                    blocked += counters.blocked;
-                    camera_rays += counters.camera_rays;
-                    rays += counters.rays + counters.camera_rays;
-                    const int done = ++tiles_done;
-                    if (options.on_progress) {
-                        std::unique_lock<std::mutex> lock(progress_mutex, std::try_to_lock);
-                        if (lock.owns_lock()) options.on_progress(done, tiles, rays.load());
+    // Pass by pass: every live pixel takes the pass's samples, then (all pixels done) the
+    // sampler decides which pixels take the next pass. Tiles without a live pixel are skipped.
+    for (; !frame_done(sampler); end_pass(sampler)) {
+        const std::uint32_t pass_end = sampler.passes[sampler.next_pass].end;
+        const std::vector<int>& live_tiles = sampler.live_tiles;
+        tiles_done += tiles - static_cast<int>(live_tiles.size());
+        arena.execute([&] {
+            tbb::parallel_for(
+                tbb::blocked_range<std::size_t>(0, live_tiles.size(), 1),
+                [&](const tbb::blocked_range<std::size_t>& range) {
+                    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        const int tile = live_tiles[i];
+                        const int x0 = (tile % tiles_x) * kTileSize;
+                        const int y0 = (tile / tiles_x) * kTileSize;
+                        const int x1 = std::min(film.width, x0 + kTileSize);
+                        const int y1 = std::min(film.height, y0 + kTileSize);
+                        TileCounters counters;
+                        for (int y = y0; y < y1; ++y)
+                            for (int x = x0; x < x1; ++x) {
+                                const std::size_t p = result.image.index(x, y);
+                                if (sampler.live[p])
+                                    render_pixel(integrator, cam, film, x, y, pass_end,
+                                                 sampler.pixels[p], counters);
+                            }
+                        blocked += counters.blocked;
+                        camera_rays += counters.camera_rays;
+                        rays += counters.rays + counters.camera_rays;
+                        const int done = ++tiles_done;
+                        if (options.on_progress) {
+                            std::unique_lock<std::mutex> lock(progress_mutex, std::try_to_lock);
+                            if (lock.owns_lock()) options.on_progress(done, work, rays.load());
+                        }
                     }
-                }
-            },
-            tbb::simple_partitioner());
-    });
+                },
+                tbb::simple_partitioner());
+        });
+    }
+    result.image = mean_image(sampler);
+    result.aovs = sampling_aovs(sampler);
+    const SamplingSummary summary = sampling_summary(sampler);
     const auto t2 = Clock::now();
     if (std::string e = geometry->errors(); !e.empty()) return tl::unexpected(e);
 
     RenderStats& s = result.stats;
-    s.camera_samples = static_cast<std::uint64_t>(film.width) * film.height * film.spp;
+    s.camera_samples = summary.samples;
+    s.mean_spp = summary.mean_spp;
+    s.converged_fraction = summary.converged_fraction;
     s.blocked_samples = blocked;
     s.camera_rays = camera_rays;
     s.rays = rays;

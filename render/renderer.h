@@ -5,6 +5,11 @@
 // packet (coherent) and shades each hit with the integrator. A pixel is the mean of weight *
 // radiance over all its samples, blocked ones (weight 0, no scene ray) included, summed in
 // sample order: the image is the same for any thread count.
+//
+// Samples are taken in passes (render/adaptive.h): uniform rendering is one pass of spp samples;
+// adaptive rendering (RenderOptions::adaptive) takes the lens cache's passes, up to spp, and
+// between passes stops the pixels whose error estimate is below the target. Tiles with no live
+// pixel are skipped.
 
 #include <cstdint>
 #include <functional>
@@ -13,6 +18,7 @@
 #include <tl/expected.hpp>
 
 #include "common/image/image.h"
+#include "render/adaptive.h"
 #include "render/scene.h"
 #include "render/scene_camera.h"
 
@@ -22,25 +28,30 @@ inline constexpr int kTileSize = 16;
 inline constexpr int kChunk = 16;  // camera samples per camera call and per Embree packet
 
 struct RenderOptions {
-    int threads = 0;  // 0 = every core
+    int threads = 0;           // 0 = every core
+    AdaptiveOptions adaptive;  // off: spp samples in every pixel
     // Called after each tile from a worker thread, never by two threads at once:
-    // (tiles done, tiles in all, rays traced so far).
+    // (tiles done, tiles in all, rays traced so far); adaptive: tile-passes, those skipped
+    // counted as done.
     std::function<void(int, int, std::uint64_t)> on_progress;
 };
 
 struct RenderStats {
-    std::uint64_t camera_samples = 0;   // pixels * spp
+    std::uint64_t camera_samples = 0;   // samples taken in all pixels (uniform: pixels * spp)
     std::uint64_t blocked_samples = 0;  // weight-0 camera samples (the lens blocked them)
     std::uint64_t camera_rays = 0;      // camera rays traced into the scene
     std::uint64_t rays = 0;             // every ray traced: camera, shadow, reflection
     double build_seconds = 0.0;         // Embree scene
     double render_seconds = 0.0;        // tiles
     int threads = 0;
+    double mean_spp = 0.0;            // camera_samples / pixels
+    double converged_fraction = 0.0;  // pixels whose error estimate met the adaptive target
 };
 
 struct RenderResult {
     image::Image image;
     RenderStats stats;
+    SamplingAovs aovs;  // per-pixel sample counts and error estimates (uniform renders too)
 };
 
 tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCamera& camera,

@@ -35,7 +35,8 @@ tl::expected<LensEquivalent, std::string> lens_equivalent(const camera::CameraCo
 
 tl::expected<SceneCamera, std::string> make_scene_camera(const camera::CameraConfig& c,
                                                          const camera::FilmConfig& film,
-                                                         std::string_view file) {
+                                                         std::string_view file,
+                                                         const LensSourceOptions& lens_options) {
     if (auto checked = camera::check_camera_film(c, film, file); !checked)
         return tl::unexpected(checked.error());
     const auto error = [&](std::string_view key, const std::string& message) {
@@ -85,18 +86,48 @@ tl::expected<SceneCamera, std::string> make_scene_camera(const camera::CameraCon
             break;
         }
         case camera::CameraType::realistic: {
-            auto lens = camera::make_live_lens(camera::lens_setup(c, film));
-            if (!lens) return error("lens", lens.error());
-            sensor_z_mm = lens->sensor_z_mm;
-            sc.mode = "realistic live";
+            auto source =
+                make_lens_source(camera::lens_setup(c, film), film.spp, film.seed, lens_options);
+            if (!source) return error("lens", source.error());
+            const camera::LiveLens& lens = *source->live;
+            sensor_z_mm = lens.sensor_z_mm;
+            const bool cached = source->source == LensRaySource::cached;
+            sc.mode = fmt::format("realistic {}", cached ? "cached" : "live");
+            if (source->plan != camera::SamplePlan::pixel)
+                sc.mode += fmt::format(", {} plan", camera::to_string(source->plan));
             sc.description = fmt::format("{}, f = {:.4g} mm, f/{:.3g}, focus {:.4g} m", c.lens_path,
-                                         lens->optics.efl_mm, lens->optics.f_number, c.focus_m);
-            sc.model = std::move(*lens);
+                                         lens.optics.efl_mm, lens.optics.f_number, c.focus_m);
+            sc.notes = std::move(source->notes);
+            sc.model = std::move(*source);
             break;
         }
     }
+    if (c.type != camera::CameraType::realistic) {
+        if (lens_options.cache_given && lens_options.cache != "off")
+            sc.notes.push_back(
+                fmt::format("--cache {} ignored: only the realistic camera traces a "
+                            "lens that a cache could hold",
+                            lens_options.cache));
+        if (lens_options.plan_given && lens_options.plan != camera::SamplePlan::pixel)
+            sc.notes.push_back(
+                fmt::format("--plan {} ignored: sample plans are the realistic "
+                            "camera's",
+                            camera::to_string(lens_options.plan)));
+    }
     sc.frame = camera::make_camera_frame(c.position_m, c.look_at_m, c.up, sensor_z_mm);
     return sc;
+}
+
+std::string cache_summary(const SceneCamera& camera) {
+    if (const auto* source = std::get_if<LensSource>(&camera.model))
+        return lens_cache_summary(*source);
+    return "n/a";
+}
+
+tl::expected<bool, std::string> prepare_rerender(SceneCamera& camera) {
+    if (auto* source = std::get_if<LensSource>(&camera.model))
+        return complete_lens_for_rerender(*source);
+    return false;
 }
 
 }  // namespace lensbake::render
