@@ -1,5 +1,6 @@
 // Bad lens cache files are each detected with their own message, never a crash; the writer
 // writes to a temporary name and renames only a complete file.
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -296,4 +297,24 @@ TEST_CASE("cache writer: an unwritable place is an error, not a crash", "[cache]
         cache::bake_cache(live_lens(), *key, (temp_dir() / "no-such-dir" / "x.lbc").string());
     REQUIRE_FALSE(baked);
     CHECK(baked.error().find("cannot create") != std::string::npos);
+}
+
+TEST_CASE("cache writer: never replaces what is not a regular file", "[cache]") {
+    // a directory and a FIFO stand in for devices such as /dev/null: the bake's final rename
+    // would replace them
+    const auto key = cache::make_cache_key(live_lens(), 20, 3, camera::SamplePlan::pixel);
+    REQUIRE(key);
+    const fs::path dir = temp_dir() / "a-directory.lbc";
+    const fs::path fifo = temp_dir() / "a-fifo.lbc";
+    fs::create_directories(dir);
+    fs::remove(fifo);
+    REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+    for (const fs::path& target : {dir, fifo}) {
+        const auto baked = cache::bake_cache(live_lens(), *key, target.string());
+        CAPTURE(target.string());
+        REQUIRE_FALSE(baked);
+        CHECK(baked.error().find("not a regular file") != std::string::npos);
+    }
+    CHECK(fs::is_directory(dir));
+    CHECK(fs::is_fifo(fifo));
 }

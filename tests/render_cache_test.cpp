@@ -324,7 +324,10 @@ TEST_CASE("render cache: broken and foreign caches are detected, and the image i
     CHECK(cam.notes[0].starts_with("lens cache: " + p.string()));
     CHECK(cam.notes[0].find(c.message) != std::string::npos);
     CHECK(cam.notes[0].find("tracing the lens live") != std::string::npos);
-    CHECK(cam.notes[0].find("--out " + p.string()) != std::string::npos);  // the bake command
+    // the bake command: into the file named only when it is not there yet, never over a file
+    // the user has (it may be a good cache for another camera)
+    CHECK(cam.notes[0].find("build/bin/bake cache ") != std::string::npos);
+    CHECK((cam.notes[0].find("--out " + p.string()) != std::string::npos) == (name == "missing"));
     CHECK(cache_summary(cam) == c.summary);
     CHECK(source_of(cam).source == LensRaySource::live_pixel);
     CHECK(source_of(cam).pupil_grids);

@@ -92,6 +92,15 @@ tl::expected<BakeResult, std::string> write_cache_file(CacheHeader header,
                                                        const std::string& path,
                                                        const BakeOptions& options) {
     const auto t0 = std::chrono::steady_clock::now();
+    {
+        // The rename at the end replaces whatever is at `path`: only ever a regular file (never
+        // a device such as /dev/null, a directory or a socket).
+        std::error_code ec;
+        const auto status = std::filesystem::status(path, ec);
+        if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+            return tl::unexpected(
+                fmt::format("{}: exists and is not a regular file; not replacing it", path));
+    }
     std::vector<ChunkEntry> chunks = plan_chunks(header);
     header.chunk_count = chunks.size();
     header.index_offset = kHeaderBytes;

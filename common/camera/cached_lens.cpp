@@ -269,7 +269,12 @@ LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& li
         }
     } else {
         choice.path = std::string(cache_arg);
-        choice.bake_command = bake_cache_command(live, spp, seed, plan, choice.path);
+        // Never suggest baking over a file the user has: it may be a good cache for another
+        // camera. A file that is not there yet may be baked under that name.
+        std::error_code ec;
+        choice.bake_command = std::filesystem::exists(choice.path, ec)
+                                  ? bake_cache_command(live, spp, seed, plan)
+                                  : bake_cache_command(live, spp, seed, plan, choice.path);
     }
     auto opened = open_cached_lens(choice.path, live, spp, seed, plan, std::move(options));
     if (!opened) {
