@@ -385,7 +385,9 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
         CHECK(c.summary == "rejected (live)");
         CHECK(c.message.find("cache is for focus 2 m, the camera wants 3 m") != std::string::npos);
         CHECK(c.message.find("--focus 3") != std::string::npos);
-        CHECK(c.message.find("--out " + radial_cache().string()) != std::string::npos);
+        // the hint bakes to the default location, never over the user's cache for 2 m
+        CHECK(c.message.find("bake cache ") != std::string::npos);
+        CHECK(c.message.find("--out") == std::string::npos);
     }
     SECTION("a broken file is rejected with the reader's message") {
         const fs::path empty = dir / "empty.lbc";
