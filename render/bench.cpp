@@ -40,15 +40,24 @@ using Clock = std::chrono::steady_clock;
 
 const char* to_string(BenchMode mode) {
     switch (mode) {
-        case BenchMode::pinhole: return "pinhole";
-        case BenchMode::thin_lens: return "thinlens";
-        case BenchMode::live_pixel: return "live-pixel";
-        case BenchMode::live_radial: return "live-radial";
-        case BenchMode::cached_pixel: return "cached-pixel";
-        case BenchMode::cached_radial: return "cached-radial";
-        case BenchMode::adaptive_live_pixel: return "adaptive-live-pixel";
-        case BenchMode::adaptive_cached_pixel: return "adaptive-cached-pixel";
-        case BenchMode::adaptive_cached_radial: return "adaptive-cached-radial";
+        case BenchMode::pinhole:
+            return "pinhole";
+        case BenchMode::thin_lens:
+            return "thinlens";
+        case BenchMode::live_pixel:
+            return "live-pixel";
+        case BenchMode::live_radial:
+            return "live-radial";
+        case BenchMode::cached_pixel:
+            return "cached-pixel";
+        case BenchMode::cached_radial:
+            return "cached-radial";
+        case BenchMode::adaptive_live_pixel:
+            return "adaptive-live-pixel";
+        case BenchMode::adaptive_cached_pixel:
+            return "adaptive-cached-pixel";
+        case BenchMode::adaptive_cached_radial:
+            return "adaptive-cached-radial";
     }
     return "?";
 }
@@ -71,10 +80,13 @@ bool is_realistic(BenchMode mode) {
 std::optional<camera::SamplePlan> cache_layout(BenchMode mode) {
     switch (mode) {
         case BenchMode::cached_pixel:
-        case BenchMode::adaptive_cached_pixel: return camera::SamplePlan::pixel;
+        case BenchMode::adaptive_cached_pixel:
+            return camera::SamplePlan::pixel;
         case BenchMode::cached_radial:
-        case BenchMode::adaptive_cached_radial: return camera::SamplePlan::radial;
-        default: return std::nullopt;
+        case BenchMode::adaptive_cached_radial:
+            return camera::SamplePlan::radial;
+        default:
+            return std::nullopt;
     }
 }
 
@@ -157,9 +169,12 @@ namespace {
 
 const char* camera_name(BenchMode m) {
     switch (m) {
-        case BenchMode::pinhole: return "pinhole";
-        case BenchMode::thin_lens: return "thinlens";
-        default: return "realistic";
+        case BenchMode::pinhole:
+            return "pinhole";
+        case BenchMode::thin_lens:
+            return "thinlens";
+        default:
+            return "realistic";
     }
 }
 
@@ -227,11 +242,14 @@ tl::expected<void, std::string> write_file(const fs::path& path, const std::stri
     }
     std::error_code ec;
     fs::rename(tmp, path, ec);
-    if (ec) return tl::unexpected(fmt::format("{}: cannot rename: {}", path.string(), ec.message()));
+    if (ec)
+        return tl::unexpected(fmt::format("{}: cannot rename: {}", path.string(), ec.message()));
     return {};
 }
 
-std::uint64_t hash_bytes(std::string_view bytes) { return XXH3_64bits(bytes.data(), bytes.size()); }
+std::uint64_t hash_bytes(std::string_view bytes) {
+    return XXH3_64bits(bytes.data(), bytes.size());
+}
 
 tl::expected<std::uint64_t, std::string> hash_file(const std::string& path) {
     auto text = read_file(path);
@@ -274,8 +292,8 @@ tl::expected<SceneCamera, std::string> cached_camera(const Scene& s, camera::Sam
     LensSourceOptions options;
     options.cache = cache_file;
     options.plan = plan;
-    auto cam = make_scene_camera(with_type(s.camera, camera::CameraType::realistic), s.film,
-                                 s.file, options);
+    auto cam = make_scene_camera(with_type(s.camera, camera::CameraType::realistic), s.film, s.file,
+                                 options);
     if (!cam) return cam;
     const auto* source = std::get_if<LensSource>(&cam->model);
     if (source == nullptr || source->source != LensRaySource::cached) {
@@ -292,11 +310,15 @@ tl::expected<SceneCamera, std::string> cached_camera(const Scene& s, camera::Sam
 tl::expected<SceneCamera, std::string> mode_camera(BenchMode mode, const Scene& s,
                                                    const std::string& cache_file) {
     switch (mode) {
-        case BenchMode::pinhole: return pinhole_camera(s);
-        case BenchMode::thin_lens: return thin_lens_camera(s);
+        case BenchMode::pinhole:
+            return pinhole_camera(s);
+        case BenchMode::thin_lens:
+            return thin_lens_camera(s);
         case BenchMode::live_pixel:
-        case BenchMode::adaptive_live_pixel: return live_camera(s, camera::SamplePlan::pixel);
-        case BenchMode::live_radial: return live_camera(s, camera::SamplePlan::radial);
+        case BenchMode::adaptive_live_pixel:
+            return live_camera(s, camera::SamplePlan::pixel);
+        case BenchMode::live_radial:
+            return live_camera(s, camera::SamplePlan::radial);
         case BenchMode::cached_pixel:
         case BenchMode::adaptive_cached_pixel:
         case BenchMode::cached_radial:
@@ -340,7 +362,7 @@ std::vector<RunPoint> run_points(BenchMode mode, const BenchSettings& s) {
 
 struct BenchScene {
     std::string path;
-    Scene scene;  // film at the bench's resolution
+    Scene scene;              // film at the bench's resolution
     camera::FilmConfig film;  // that film, as loaded (spp and seed of the scene)
 };
 
@@ -429,7 +451,8 @@ tl::expected<ReferenceRecord, std::string> reference_for(BenchScene& b,
     const fs::path path = dir / fmt::format("{}-{}.exr", s.name, r.key);
     r.path = path.string();
 
-    // --- reuse it when the key matches ------------------------------------------------------------
+    // --- reuse it when the key matches
+    // ------------------------------------------------------------
     std::error_code ec;
     if (fs::exists(path, ec)) {
         auto image = image::read_image(r.path);
@@ -440,7 +463,8 @@ tl::expected<ReferenceRecord, std::string> reference_for(BenchScene& b,
         }
     }
 
-    // --- or render it -----------------------------------------------------------------------------
+    // --- or render it
+    // -----------------------------------------------------------------------------
     fs::create_directories(dir, ec);
     if (ec) return tl::unexpected(fmt::format("{}: cannot create: {}", dir.string(), ec.message()));
     s.film = b.film;
@@ -456,9 +480,10 @@ tl::expected<ReferenceRecord, std::string> reference_for(BenchScene& b,
     if (auto w = image::write_image(r.path, rendered->image); !w) return tl::unexpected(w.error());
     std::string mesh_paths;
     for (const TriangleMesh& m : s.meshes) mesh_paths += " " + m.path;
-    const std::string sidecar = fmt::format("{}# hashed above; the files were:\n# scene {}\n"
-                                            "# lens {}\n# meshes{}\n",
-                                            key_text, b.path, s.camera.lens_path, mesh_paths);
+    const std::string sidecar = fmt::format(
+        "{}# hashed above; the files were:\n# scene {}\n"
+        "# lens {}\n# meshes{}\n",
+        key_text, b.path, s.camera.lens_path, mesh_paths);
     if (auto w = write_file(dir / fmt::format("{}-{}.key.txt", s.name, r.key), sidecar); !w)
         return tl::unexpected(w.error());
     out = std::move(rendered->image);
@@ -471,7 +496,9 @@ tl::expected<ReferenceRecord, std::string> reference_for(BenchScene& b,
 double process_cpu_seconds() {
     rusage u{};
     ::getrusage(RUSAGE_SELF, &u);
-    const auto sec = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+    const auto sec = [](const timeval& t) {
+        return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+    };
     return sec(u.ru_utime) + sec(u.ru_stime);
 }
 
@@ -614,8 +641,7 @@ constexpr Comparison kComparisons[] = {
     {"radial vs pixel plan, live, uniform", BenchMode::live_radial, BenchMode::live_pixel},
     {"adaptive vs uniform, live, pixel plan", BenchMode::adaptive_live_pixel,
      BenchMode::live_pixel},
-    {"adaptive vs uniform, pixel cache", BenchMode::adaptive_cached_pixel,
-     BenchMode::cached_pixel},
+    {"adaptive vs uniform, pixel cache", BenchMode::adaptive_cached_pixel, BenchMode::cached_pixel},
     {"both: cached adaptive (pixel) vs live uniform", BenchMode::adaptive_cached_pixel,
      BenchMode::live_pixel},
     {"both: cached adaptive (radial) vs live uniform", BenchMode::adaptive_cached_radial,
@@ -667,26 +693,26 @@ std::string scene_summary(const std::string& scene, std::span<const BenchRun> al
     md += fmt::format(
         "Reference: realistic camera traced live, pixel plan, {} spp, seed {} ({}). Load "
         "average during the runs: median {:.1f}, {:.1f} - {:.1f}.\n\n",
-        ref.spp, ref.seed,
-        ref.reused ? "reused" : fmt::format("rendered in {:.1f} s", ref.seconds), median(loads),
-        *std::min_element(loads.begin(), loads.end()),
+        ref.spp, ref.seed, ref.reused ? "reused" : fmt::format("rendered in {:.1f} s", ref.seconds),
+        median(loads), *std::min_element(loads.begin(), loads.end()),
         *std::max_element(loads.begin(), loads.end()));
 
-    md += "| comparison | faster | baseline | wall time at equal RMSE | CPU time at equal RMSE | "
-          "wall time at equal relMSE | RMSE compared (points) | verdict |\n"
-          "|---|---|---|---|---|---|---|---|\n";
+    md +=
+        "| comparison | faster | baseline | wall time at equal RMSE | CPU time at equal RMSE | "
+        "wall time at equal relMSE | RMSE compared (points) | verdict |\n"
+        "|---|---|---|---|---|---|---|---|\n";
     for (const Comparison& c : kComparisons) {
         if (!has_mode(settings, c.faster) || !has_mode(settings, c.baseline)) continue;
         const auto wall = compare(runs, scene, c, TimeAxis::wall, ErrorAxis::rmse);
         const auto cpu = compare(runs, scene, c, TimeAxis::cpu, ErrorAxis::rmse);
         const auto rel = compare(runs, scene, c, TimeAxis::wall, ErrorAxis::relmse);
-        md += fmt::format(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n", c.what, to_string(c.faster),
-            to_string(c.baseline), speedup_cell(wall), speedup_cell(cpu), speedup_cell(rel),
-            wall ? fmt::format("{:.3g} - {:.3g} ({})", wall->errors.front(), wall->errors.back(),
-                               wall->errors.size())
-                 : std::string("-"),
-            verdict(wall, cpu));
+        md += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", c.what,
+                          to_string(c.faster), to_string(c.baseline), speedup_cell(wall),
+                          speedup_cell(cpu), speedup_cell(rel),
+                          wall ? fmt::format("{:.3g} - {:.3g} ({})", wall->errors.front(),
+                                             wall->errors.back(), wall->errors.size())
+                               : std::string("-"),
+                          verdict(wall, cpu));
     }
 
     // --- both techniques together, split into their parts at the same errors -------------------
@@ -707,16 +733,17 @@ std::string scene_summary(const std::string& scene, std::span<const BenchRun> al
             const auto cached = equal_error_speedup(la, ca, at);
             const char* axis_name = axis == TimeAxis::wall ? "wall" : "CPU";
             if (!total || !adaptive || !cached) {
-                md += fmt::format("\n{} vs live-pixel ({} time): the curves do not overlap in "
-                                  "RMSE.\n",
-                                  to_string(both), axis_name);
+                md += fmt::format(
+                    "\n{} vs live-pixel ({} time): the curves do not overlap in "
+                    "RMSE.\n",
+                    to_string(both), axis_name);
                 continue;
             }
             const double lt = std::log(total->geo_mean);
             const auto share = [&](double part) {
-                return lt != 0.0 ? fmt::format("{:.0f} % of the log speedup",
-                                               100.0 * std::log(part) / lt)
-                                 : std::string("-");
+                return lt != 0.0
+                           ? fmt::format("{:.0f} % of the log speedup", 100.0 * std::log(part) / lt)
+                           : std::string("-");
             };
             md += fmt::format(
                 "\n{} vs live-pixel, {} time, at the {} RMSE values {:.3g} - {:.3g}: **{:.2f}x** "
@@ -734,36 +761,47 @@ std::string scene_summary(const std::string& scene, std::span<const BenchRun> al
     const auto extreme = [&](BenchMode m, bool most) -> const BenchRun* {
         const BenchRun* best = nullptr;
         for (const BenchRun& r : runs)
-            if (r.mode == m && (!best || (most ? r.spp > best->spp : r.spp < best->spp)))
-                best = &r;
+            if (r.mode == m && (!best || (most ? r.spp > best->spp : r.spp < best->spp))) best = &r;
         return best;
     };
     const BenchRun* live_low = extreme(BenchMode::live_pixel, false);
     const BenchRun* live_high = extreme(BenchMode::live_pixel, true);
+    // the samples live-pixel needs for an RMSE: its (RMSE, spp) points interpolated in log-log
+    std::vector<ErrorTime> live_spp;
+    for (const BenchRun& r : runs)
+        if (r.mode == BenchMode::live_pixel)
+            live_spp.push_back({r.rmse, static_cast<double>(r.spp)});
     bool header = false;
     for (BenchMode m : {BenchMode::pinhole, BenchMode::thin_lens}) {
         const BenchRun* r0 = extreme(m, false);
         const BenchRun* r = extreme(m, true);
-        if (!r || !r0) continue;
+        if (!r || !r0 || !live_low || !live_high) continue;
         if (!header) {
-            md += "\n| camera (no lens: the wrong image) | RMSE at fewest / most spp | relMSE at "
-                  "most | wall time at most | live-pixel RMSE at fewest / most spp |\n"
-                  "|---|---|---|---|---|\n";
+            md +=
+                "\n| camera (no lens: the wrong image) | RMSE at fewest / most spp | relMSE at "
+                "most | wall time at most | live-pixel RMSE at fewest / most spp | live-pixel "
+                "reaches the camera's RMSE at most spp at |\n"
+                "|---|---|---|---|---|---|\n";
             header = true;
         }
-        md += fmt::format("| {} | {:.4g} ({} spp) / {:.4g} ({} spp) | {:.4g} | {:.3f} s | {} |\n",
-                          to_string(m), r0->rmse, r0->spp, r->rmse, r->spp, r->relmse, r->time_s,
-                          live_low && live_high
-                              ? fmt::format("{:.4g} ({} spp) / {:.4g} ({} spp)", live_low->rmse,
-                                            live_low->spp, live_high->rmse, live_high->spp)
-                              : std::string("-"));
+        std::string reach;
+        if (const auto spp = time_at_error(live_spp, r->rmse))
+            reach = fmt::format("{:.0f} spp", *spp);
+        else if (r->rmse > live_low->rmse)
+            reach = fmt::format("fewer than {} spp (its fewest)", live_low->spp);
+        else
+            reach = fmt::format("more than {} spp (its most)", live_high->spp);
+        md += fmt::format(
+            "| {} | {:.4g} ({} spp) / {:.4g} ({} spp) | {:.4g} | {:.3f} s | {:.4g} ({} spp) / "
+            "{:.4g} ({} spp) | {} |\n",
+            to_string(m), r0->rmse, r0->spp, r->rmse, r->spp, r->relmse, r->time_s, live_low->rmse,
+            live_low->spp, live_high->rmse, live_high->spp, reach);
     }
     return md + "\n";
 }
 
-std::string cross_scene_table(std::span<const BenchRun> runs,
-                              std::span<const std::string> scenes, const BenchSettings& settings,
-                              TimeAxis axis) {
+std::string cross_scene_table(std::span<const BenchRun> runs, std::span<const std::string> scenes,
+                              const BenchSettings& settings, TimeAxis axis) {
     const Comparison cols[] = {
         {"cached / live, pixel", BenchMode::cached_pixel, BenchMode::live_pixel},
         {"cached / live, radial", BenchMode::cached_radial, BenchMode::live_radial},
@@ -787,8 +825,8 @@ std::string cross_scene_table(std::span<const BenchRun> runs,
         md += fmt::format("| {} |", scene);
         for (const Comparison& c : cols) {
             if (!has_mode(settings, c.faster) || !has_mode(settings, c.baseline)) continue;
-            md += fmt::format(" {} |", speedup_cell(compare(runs, scene, c, axis,
-                                                            ErrorAxis::rmse)));
+            md +=
+                fmt::format(" {} |", speedup_cell(compare(runs, scene, c, axis, ErrorAxis::rmse)));
         }
         md += "\n";
     }
@@ -826,9 +864,9 @@ tl::expected<std::string, std::string> scene_plot(const std::string& scene,
 std::string caches_csv(std::span<const BakeRecord> bakes) {
     std::string out = "scene,layout,spp,rays,file_bytes,lens_setup_s,bake_s,path\n";
     for (const BakeRecord& b : bakes)
-        out += fmt::format("{},{},{},{},{},{:.6f},{:.6f},{}\n", b.scene,
-                           camera::to_string(b.layout), b.spp, b.rays, b.file_bytes,
-                           b.lens_setup_s, b.bake_s, b.path);
+        out +=
+            fmt::format("{},{},{},{},{},{:.6f},{:.6f},{}\n", b.scene, camera::to_string(b.layout),
+                        b.spp, b.rays, b.file_bytes, b.lens_setup_s, b.bake_s, b.path);
     return out;
 }
 
@@ -875,8 +913,8 @@ tl::expected<BenchReport, std::string> run_benchmark(const BenchSettings& settin
         BenchScene& b = *loaded;
         const std::string& name = b.scene.name;
         if (std::find(scene_names.begin(), scene_names.end(), name) != scene_names.end())
-            return tl::unexpected(fmt::format("{}: a scene named {} is in the bench twice", path,
-                                              name));
+            return tl::unexpected(
+                fmt::format("{}: a scene named {} is in the bench twice", path, name));
         scene_names.push_back(name);
 
         // --- reference -----------------------------------------------------------------------
@@ -898,7 +936,8 @@ tl::expected<BenchReport, std::string> run_benchmark(const BenchSettings& settin
                 if (caches.count(key)) continue;
                 auto baked = bake_for(b, settings, *layout, p.spp);
                 if (!baked) return tl::unexpected(baked.error());
-                say(fmt::format("{}: baked {} cache, {} spp: {} rays, {:.1f} MB, {:.2f} s "
+                say(
+                    fmt::format("{}: baked {} cache, {} spp: {} rays, {:.1f} MB, {:.2f} s "
                                 "(lens set-up {:.2f} s before it)",
                                 name, camera::to_string(*layout), p.spp, baked->rays,
                                 static_cast<double>(baked->file_bytes) * 1e-6, baked->bake_s,
@@ -916,7 +955,8 @@ tl::expected<BenchReport, std::string> run_benchmark(const BenchSettings& settin
                 RunJob job;
                 job.mode = m;
                 job.point = p;
-                if (const auto layout = cache_layout(m)) job.cache_file = caches.at({*layout, p.spp});
+                if (const auto layout = cache_layout(m))
+                    job.cache_file = caches.at({*layout, p.spp});
                 jobs.push_back(std::move(job));
             }
         const int repeats = std::max(1, settings.repeats);
@@ -988,8 +1028,9 @@ tl::expected<BenchReport, std::string> run_benchmark(const BenchSettings& settin
 namespace {
 
 int bench_command(int argc, char** argv) {
-    CLI::App app{"render bench: run time against error of every camera mode, against a "
-                 "high-sample live reference (docs/BENCHMARKS.md)"};
+    CLI::App app{
+        "render bench: run time against error of every camera mode, against a "
+        "high-sample live reference (docs/BENCHMARKS.md)"};
     app.name("render bench");
     std::vector<std::string> scenes, mode_names;
     bool quick = false;
@@ -999,13 +1040,13 @@ int bench_command(int argc, char** argv) {
     std::optional<std::vector<double>> targets;
     bool keep_caches = false;
     app.add_option("scenes", scenes, "scene files (default: the Figure 10, 11 and 12 scenes)");
-    app.add_flag("--quick", quick, "small settings: under two minutes on two cores (CI smoke test)");
+    app.add_flag("--quick", quick,
+                 "small settings: under two minutes on two cores (CI smoke test)");
     app.add_option("--out", out, "output folder (default out/bench, --quick: out/bench-quick)");
     app.add_option("--width", width, "image width, px (default 128; --quick 48)")
         ->check(CLI::Range(1, 16384));
     app.add_option("--spp", spp, "uniform sample counts, comma separated")->delimiter(',');
-    app.add_option("--targets", targets, "adaptive error targets, comma separated")
-        ->delimiter(',');
+    app.add_option("--targets", targets, "adaptive error targets, comma separated")->delimiter(',');
     app.add_option("--max-spp", max_spp, "adaptive: most samples per pixel")
         ->check(CLI::Range(1, 1000000));
     app.add_option("--min-spp", min_spp, "adaptive: fewest samples per pixel")
@@ -1014,8 +1055,7 @@ int bench_command(int argc, char** argv) {
         ->check(CLI::Range(1, 10000000));
     app.add_option("--repeats", repeats, "renders per run; the median time is kept (default 3)")
         ->check(CLI::Range(1, 1000));
-    app.add_option("--modes", mode_names, "modes, comma separated (default all)")
-        ->delimiter(',');
+    app.add_option("--modes", mode_names, "modes, comma separated (default all)")->delimiter(',');
     app.add_option("--threads", threads, "renderer threads (default: every core)")
         ->check(CLI::Range(1, 4096));
     app.add_flag("--keep-caches", keep_caches, "keep the baked caches in OUT/caches");

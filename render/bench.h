@@ -91,11 +91,15 @@ enum class BenchMode {
     adaptive_cached_radial,
 };
 
-inline constexpr std::array kAllBenchModes = {
-    BenchMode::pinhole,          BenchMode::thin_lens,           BenchMode::live_pixel,
-    BenchMode::live_radial,      BenchMode::cached_pixel,        BenchMode::cached_radial,
-    BenchMode::adaptive_live_pixel, BenchMode::adaptive_cached_pixel,
-    BenchMode::adaptive_cached_radial};
+inline constexpr std::array kAllBenchModes = {BenchMode::pinhole,
+                                              BenchMode::thin_lens,
+                                              BenchMode::live_pixel,
+                                              BenchMode::live_radial,
+                                              BenchMode::cached_pixel,
+                                              BenchMode::cached_radial,
+                                              BenchMode::adaptive_live_pixel,
+                                              BenchMode::adaptive_cached_pixel,
+                                              BenchMode::adaptive_cached_radial};
 
 const char* to_string(BenchMode mode);  // the names in the table above
 std::optional<BenchMode> bench_mode_from_string(std::string_view name);
@@ -145,7 +149,7 @@ struct BenchRun {
     double build_s = 0.0;         // Embree scene build, median
     double cpu_s = 0.0;           // CPU time of the whole render() (all threads), median
     double load_average = 0.0;    // 1-minute load average before each repetition, median
-    std::uint64_t rays = 0;        // every ray traced (camera, shadow, reflection)
+    std::uint64_t rays = 0;       // every ray traced (camera, shadow, reflection)
     std::uint64_t camera_rays = 0;
     double rmse = 0.0;
     double relmse = 0.0;

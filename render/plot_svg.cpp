@@ -31,10 +31,14 @@ std::string marker(int shape, double x, double y, double r, const char* colour) 
                 R"(<circle cx="{:.1f}" cy="{:.1f}" r="{:.1f}" fill="{}" stroke="white" )"
                 R"(stroke-width="0.8"/>)",
                 x, y, r, colour);
-        case 1: return poly({{-0.9, -0.9}, {0.9, -0.9}, {0.9, 0.9}, {-0.9, 0.9}});
-        case 2: return poly({{0.0, -1.2}, {1.1, 0.9}, {-1.1, 0.9}});
-        case 3: return poly({{0.0, -1.3}, {1.1, 0.0}, {0.0, 1.3}, {-1.1, 0.0}});
-        case 4: return poly({{0.0, 1.2}, {1.1, -0.9}, {-1.1, -0.9}});
+        case 1:
+            return poly({{-0.9, -0.9}, {0.9, -0.9}, {0.9, 0.9}, {-0.9, 0.9}});
+        case 2:
+            return poly({{0.0, -1.2}, {1.1, 0.9}, {-1.1, 0.9}});
+        case 3:
+            return poly({{0.0, -1.3}, {1.1, 0.0}, {0.0, 1.3}, {-1.1, 0.0}});
+        case 4:
+            return poly({{0.0, 1.2}, {1.1, -0.9}, {-1.1, -0.9}});
         case 5:
             return fmt::format(
                 R"(<path d="M{0:.1f},{1:.1f}L{2:.1f},{3:.1f}M{0:.1f},{3:.1f}L{2:.1f},{1:.1f}" )"
@@ -46,7 +50,11 @@ std::string marker(int shape, double x, double y, double r, const char* colour) 
                 R"(stroke="{6}" stroke-width="2.2" fill="none"/>)",
                 x - 1.2 * r, y, x + 1.2 * r, x, y - 1.2 * r, y + 1.2 * r, colour);
         default:
-            return poly({{1.1, 0.0}, {0.55, 0.95}, {-0.55, 0.95}, {-1.1, 0.0}, {-0.55, -0.95},
+            return poly({{1.1, 0.0},
+                         {0.55, 0.95},
+                         {-0.55, 0.95},
+                         {-1.1, 0.0},
+                         {-0.55, -0.95},
                          {0.55, -0.95}});
     }
 }
@@ -62,18 +70,29 @@ DecadeRange decade_range(double min_value, double max_value) {
     return r;
 }
 
-std::string tick_label(double value) { return fmt::format("{:g}", value); }
+std::string tick_label(double value) {
+    return fmt::format("{:g}", value);
+}
 
 std::string xml_escape(const std::string& text) {
     std::string out;
     out.reserve(text.size());
     for (char c : text) {
         switch (c) {
-            case '&': out += "&amp;"; break;
-            case '<': out += "&lt;"; break;
-            case '>': out += "&gt;"; break;
-            case '"': out += "&quot;"; break;
-            default: out += c;
+            case '&':
+                out += "&amp;";
+                break;
+            case '<':
+                out += "&lt;";
+                break;
+            case '>':
+                out += "&gt;";
+                break;
+            case '"':
+                out += "&quot;";
+                break;
+            default:
+                out += c;
         }
     }
     return out;
@@ -126,10 +145,10 @@ tl::expected<std::string, std::string> loglog_svg(const LogLogPlot& plot) {
                        "\n",
                        left, xml_escape(plot.title));
     for (std::size_t i = 0; i < subtitle_lines.size(); ++i)
-        svg += fmt::format(R"(<text x="{:.1f}" y="{:.1f}" font-size="11" fill="#555">{}</text>)"
-                           "\n",
-                           left, 40.0 + 14.0 * static_cast<double>(i),
-                           xml_escape(subtitle_lines[i]));
+        svg +=
+            fmt::format(R"(<text x="{:.1f}" y="{:.1f}" font-size="11" fill="#555">{}</text>)"
+                        "\n",
+                        left, 40.0 + 14.0 * static_cast<double>(i), xml_escape(subtitle_lines[i]));
 
     // --- grid and ticks ------------------------------------------------------------------------
     const auto axis_ticks = [&](const DecadeRange& r, bool is_x) {
@@ -205,13 +224,15 @@ tl::expected<std::string, std::string> loglog_svg(const LogLogPlot& plot) {
                            xml_escape(s.name));
         if (s.points.size() > 1) {
             std::string pts;
-            for (const PlotPoint& p : s.points) pts += fmt::format("{:.1f},{:.1f} ", px(p.x), py(p.y));
+            for (const PlotPoint& p : s.points)
+                pts += fmt::format("{:.1f},{:.1f} ", px(p.x), py(p.y));
             svg += fmt::format(R"(<polyline points="{}" fill="none" stroke="{}" )"
                                R"(stroke-width="1.6"{}/>)"
                                "\n",
                                pts, colour, dash);
         }
-        for (const PlotPoint& p : s.points) svg += marker(shape, px(p.x), py(p.y), 4.2, colour) + "\n";
+        for (const PlotPoint& p : s.points)
+            svg += marker(shape, px(p.x), py(p.y), 4.2, colour) + "\n";
         svg += "</g>\n";
         const double ly = top + 10.0 + 20.0 * static_cast<double>(i);
         svg += fmt::format(R"(<line x1="{:.1f}" y1="{:.1f}" x2="{:.1f}" y2="{:.1f}" )"

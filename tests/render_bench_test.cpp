@@ -127,8 +127,7 @@ TEST_CASE("bench: equal-error speedup on power laws is their ratio", "[render][b
     CHECK(s->max == Approx(4.0).epsilon(1e-12));
 }
 
-TEST_CASE("bench: time at RMSE interpolates in log-log and never extrapolates",
-          "[render][bench]") {
+TEST_CASE("bench: time at RMSE interpolates in log-log and never extrapolates", "[render][bench]") {
     // (0.1, 10) and (0.01, 1000): halfway in log e (e = 10^-1.5) is halfway in log t (t = 100)
     const std::vector<ErrorTime> curve = {{0.01, 1000.0}, {1.0, 1.0}, {0.1, 10.0}};
     CHECK(time_at_error(curve, std::pow(10.0, -1.5)).value() == Approx(100.0).epsilon(1e-12));
@@ -150,7 +149,7 @@ TEST_CASE("bench: time at RMSE interpolates in log-log and never extrapolates",
     CHECK_FALSE(equal_error_speedup(curve, far));
 }
 
-TEST_CASE("plot: decade ranges, tick labels and rejected points", "[render][bench]") {
+TEST_CASE("plot: axes span whole decades and bad points are rejected", "[render][bench]") {
     CHECK(decade_range(0.03, 0.7).lo == -2);
     CHECK(decade_range(0.03, 0.7).hi == 0);
     CHECK(decade_range(1.0, 10.0).lo == 0);
@@ -174,12 +173,12 @@ TEST_CASE("plot: decade ranges, tick labels and rejected points", "[render][benc
     const auto svg = loglog_svg(plot);
     REQUIRE(svg);
     CHECK(xml_problem(*svg).empty());
-    CHECK(count(*svg, "<polyline") == 1);  // a one-point series has a marker only
+    CHECK(count(*svg, "<polyline") == 1);         // a one-point series has a marker only
     CHECK(count(*svg, "stroke-dasharray") == 2);  // the dashed series: its line and legend line
     CHECK(svg->find("a &lt;b&gt;") != std::string::npos);
 }
 
-TEST_CASE("bench: a tiny run writes the CSV, the plot and the summary; the reference is reused",
+TEST_CASE("bench: a tiny run writes the CSV and a valid SVG and reuses its reference",
           "[render][bench]") {
     const TempDir dir;
     const fs::path scene_path = dir.path / "tiny.json";
@@ -205,12 +204,15 @@ TEST_CASE("bench: a tiny run writes the CSV, the plot and the summary; the refer
                         "edge_v": [0, 0, 0.6], "radiance": [20, 20, 20]}]})";
     }
     const fs::path out = dir.path / "out";
-    const std::vector<std::string> args = {
-        "bench",       scene_path.string(), "--width",     "16",
-        "--spp",       "16,32",             "--targets",   "0.3,0.1",
-        "--max-spp",   "32",                "--min-spp",   "16",
-        "--reference-spp", "128",           "--repeats",   "2",
-        "--out",       out.string()};
+    const std::vector<std::string> args = {"bench",           scene_path.string(),
+                                           "--width",         "16",
+                                           "--spp",           "16,32",
+                                           "--targets",       "0.3,0.1",
+                                           "--max-spp",       "32",
+                                           "--min-spp",       "16",
+                                           "--reference-spp", "128",
+                                           "--repeats",       "2",
+                                           "--out",           out.string()};
     std::vector<char*> argv;
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     REQUIRE(run_bench(static_cast<int>(argv.size()), argv.data()) == 0);
