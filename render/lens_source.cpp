@@ -17,7 +17,6 @@ namespace {
 
 // More than make_live_lens's radial bands (64, live_lens.cpp), so that live_lens_rays on a lens
 // without pupil grids finds an empty grid for every sensor radius and blocks the ray.
-constexpr std::size_t kEmptyBands = 1024;
 
 // The short reason in "rejected (<reason>), live": the cache's problem up to its first ':', ','
 // or " (": "truncated", "format version 2", "cache is for focus 2 m".
@@ -37,9 +36,8 @@ std::string without_path(const std::string& error, const std::string& path) {
 // radial sources point at it). Only while no render runs.
 tl::expected<void, std::string> complete_lens(LensSource& s) {
     if (s.pupil_grids) return {};
-    auto full = camera::make_live_lens(s.live->setup);
-    if (!full) return tl::unexpected(full.error());
-    *s.live = std::move(*full);
+    if (auto grids = camera::add_pupil_grids(*s.live); !grids)
+        return tl::unexpected(grids.error());
     s.pupil_grids = true;
     return {};
 }
@@ -58,40 +56,7 @@ camera::CachedLensOptions forward_after_open(camera::CachedLensOptions options,
 
 tl::expected<camera::LiveLens, std::string> lens_without_pupil_grids(
     const camera::LensSetup& setup) {
-    // make_live_lens's first half, step for step (tests/render_cache_test.cpp compares them)
-    camera::LiveLens lens;
-    lens.setup = setup;
-    if (!(setup.sensor_width_mm > 0.0) || !(setup.sensor_height_mm > 0.0) || setup.width <= 0 ||
-        setup.height <= 0 || !(setup.focus_m > 0.0) || !std::isfinite(setup.focus_m) ||
-        (setup.aperture_mm && setup.fstop))
-        return tl::unexpected(std::string("invalid lens set-up"));  // make_live_lens says more
-    auto loaded = optics::load_lens(setup.lens_path);
-    if (!loaded) return tl::unexpected(loaded.error());
-    lens.prescription = std::move(*loaded);
-    if (setup.fstop) {
-        auto diameter = optics::diaphragm_for_fstop(lens.prescription, *setup.fstop);
-        if (!diameter) return tl::unexpected(diameter.error());
-        auto stopped = optics::with_diaphragm_diameter(lens.prescription, *diameter);
-        if (!stopped) return tl::unexpected(stopped.error());
-        lens.prescription = std::move(*stopped);
-    } else if (setup.aperture_mm) {
-        auto stopped = optics::with_diaphragm_diameter(lens.prescription, *setup.aperture_mm);
-        if (!stopped) return tl::unexpected(stopped.error());
-        lens.prescription = std::move(*stopped);
-    }
-    auto analysed = optics::analyze(lens.prescription);
-    if (!analysed) return tl::unexpected(analysed.error());
-    lens.optics = *analysed;
-    auto focus = optics::focus(lens.optics, setup.focus_m);
-    if (!focus) return tl::unexpected(focus.error());
-    lens.sensor_z_mm = focus->sensor_z_mm;
-    lens.trace_lens = optics::make_trace_lens<double>(lens.prescription);
-    lens.sampling_plane_z_mm = optics::last_vertex_z_mm(lens.prescription);
-    lens.field_radius_mm = 0.5 * std::hypot(setup.sensor_width_mm, setup.sensor_height_mm);
-    lens.probe_extent_mm = lens.prescription.surfaces.back().aperture_diameter_mm;
-    lens.bands.assign(kEmptyBands, camera::PupilGrid{});
-    lens.weight_scale = 0.0;
-    return lens;
+    return camera::make_lens_optics(setup);
 }
 
 tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& setup, int spp,

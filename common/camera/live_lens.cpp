@@ -137,7 +137,7 @@ glm::dvec2 sensor_point(const LensSetup& s, double u, double v) {
 
 }  // namespace
 
-tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup) {
+tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup) {
     LiveLens lens;
     lens.setup = setup;
     if (!(setup.sensor_width_mm > 0.0) || !(setup.sensor_height_mm > 0.0))
@@ -179,8 +179,12 @@ tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup) {
     lens.field_radius_mm = 0.5 * std::hypot(setup.sensor_width_mm, setup.sensor_height_mm);
     // Rays through the rear element cross its vertex plane well inside twice its semi-aperture.
     lens.probe_extent_mm = lens.prescription.surfaces.back().aperture_diameter_mm;
+    lens.bands.assign(kRadialBands, PupilGrid{});  // no open cells yet: every sample blocked
+    lens.weight_scale = 0.0;
+    return lens;
+}
 
-    lens.bands.resize(kRadialBands);
+tl::expected<void, std::string> add_pupil_grids(LiveLens& lens) {
     tbb::parallel_for(0, kRadialBands, [&](int b) {
         lens.bands[b] = make_pupil_grid(lens, lens.field_radius_mm * b / kRadialBands,
                                         lens.field_radius_mm * (b + 1) / kRadialBands);
@@ -190,6 +194,13 @@ tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup) {
     const double e0 = on_axis_irradiance(lens, lens.bands[0]);
     if (!(e0 > 0.0)) return tl::unexpected(std::string("no light reaches the sensor centre"));
     lens.weight_scale = 1.0 / e0;
+    return {};
+}
+
+tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup) {
+    auto lens = make_lens_optics(setup);
+    if (!lens) return lens;
+    if (auto grids = add_pupil_grids(*lens); !grids) return tl::unexpected(grids.error());
     return lens;
 }
 

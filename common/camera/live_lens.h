@@ -72,6 +72,14 @@ struct LiveLens {
 
 tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup);
 
+// make_live_lens in two steps. make_lens_optics: the prescription as set up, its paraxial
+// optics, the sensor position and the tracer, without pupil grids (every band empty, so
+// live_lens_rays blocks every sample) and without exposure calibration (weight_scale 0): enough
+// for cache keys and for rays read from a cache. add_pupil_grids: the grids and the calibration,
+// tracing for 0.1-0.4 s; make_lens_optics + add_pupil_grids == make_live_lens.
+tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup);
+tl::expected<void, std::string> add_pupil_grids(LiveLens& lens);
+
 // Camera rays for samples [sample_begin, sample_begin + count) of pixel (x, y). Blocked
 // samples come back with weight 0. Pure function of (seed, pixel, sample index).
 void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
