@@ -74,30 +74,6 @@ std::string tick_label(double value) {
     return fmt::format("{:g}", value);
 }
 
-std::string xml_escape(const std::string& text) {
-    std::string out;
-    out.reserve(text.size());
-    for (char c : text) {
-        switch (c) {
-            case '&':
-                out += "&amp;";
-                break;
-            case '<':
-                out += "&lt;";
-                break;
-            case '>':
-                out += "&gt;";
-                break;
-            case '"':
-                out += "&quot;";
-                break;
-            default:
-                out += c;
-        }
-    }
-    return out;
-}
-
 tl::expected<std::string, std::string> loglog_svg(const LogLogPlot& plot) {
     double x_min = std::numeric_limits<double>::infinity(), x_max = 0.0;
     double y_min = x_min, y_max = 0.0;

@@ -17,6 +17,7 @@
 // decades. Series get colours and marker shapes in turn (ten of each). Errors: no point at all,
 // or a point that is not finite and positive (a log axis cannot show it).
 
+#include "common/image/xml_escape.h"
 #include <string>
 #include <vector>
 
@@ -59,6 +60,6 @@ DecadeRange decade_range(double min_value, double max_value);
 std::string tick_label(double value);
 
 // Text for SVG: & < > " escaped.
-std::string xml_escape(const std::string& text);
+using image::xml_escape;  // common/image/xml_escape.h
 
 }  // namespace lensbake::render

@@ -1,4 +1,5 @@
 #include "common/optics/lens_diagram.h"
+#include "common/image/xml_escape.h"
 
 #include <algorithm>
 #include <cmath>
@@ -440,28 +441,7 @@ SvgFrame svg_frame(const LensLayout& layout, double width_px) {
 
 namespace {
 
-std::string xml_escape(std::string_view s) {
-    std::string out;
-    for (char c : s) {
-        switch (c) {
-            case '&':
-                out += "&amp;";
-                break;
-            case '<':
-                out += "&lt;";
-                break;
-            case '>':
-                out += "&gt;";
-                break;
-            case '"':
-                out += "&quot;";
-                break;
-            default:
-                out += c;
-        }
-    }
-    return out;
-}
+using image::xml_escape;
 
 template <class... Args>
 void append(std::string& s, fmt::format_string<Args...> format, Args&&... args) {
