@@ -18,6 +18,7 @@
 #include <tbb/parallel_for.h>
 #include <catch2/catch.hpp>
 
+#include "tests/temp_dir.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
 #include "common/cache/writer.h"
@@ -35,23 +36,7 @@ std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
 
-// A folder of this process's own, removed when the process exits.
-struct TempDir {
-    fs::path path;
-    TempDir()
-        : path(fs::temp_directory_path() / fmt::format("lensbake-cache-lens-{}", ::getpid())) {
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-};
-
-fs::path temp_dir() {
-    static const TempDir dir;
-    return dir.path;
-}
+fs::path temp_dir() { return testing::temp_dir_named("cache-lens"); }
 
 // 40 x 24 px (not a multiple of the tile size in x) on a 20 x 12 mm sensor: 3 x 2 tiles.
 camera::LensSetup small_setup(double focus_m = 2.0) {

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
+#include "tests/temp_dir.h"
 #include "common/cache/format.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
@@ -28,23 +29,7 @@ std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
 
-// A folder of this process's own, removed when the process exits.
-struct TempDir {
-    fs::path path;
-    TempDir()
-        : path(fs::temp_directory_path() / fmt::format("lensbake-cache-reader-{}", ::getpid())) {
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-};
-
-fs::path temp_dir() {
-    static const TempDir dir;
-    return dir.path;
-}
+fs::path temp_dir() { return testing::temp_dir_named("cache-reader"); }
 
 camera::LensSetup small_setup(double focus_m = 2.0, const char* lens = "double-gauss-50mm.lens") {
     camera::LensSetup s;

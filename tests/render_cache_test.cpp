@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
+#include "tests/temp_dir.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
 #include "common/cache/writer.h"
@@ -34,23 +35,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A folder of this process's own, removed when the process exits.
-struct TempDir {
-    fs::path path;
-    TempDir()
-        : path(fs::temp_directory_path() / fmt::format("lensbake-render-cache-{}", ::getpid())) {
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-};
-
-fs::path temp_dir() {
-    static const TempDir dir;
-    return dir.path;
-}
+fs::path temp_dir() { return testing::temp_dir_named("render-cache"); }
 
 constexpr int kSpp = 40;  // the pixel layout's passes [0,16) [16,40): a render crosses chunks
 constexpr std::uint64_t kSeed = 7;
