@@ -86,17 +86,17 @@ tl::expected<Camera, std::string> camera_from_scene(const std::string& file) {
     std::ifstream in(file, std::ios::binary);
     if (!in) return tl::unexpected(fmt::format("{}: cannot open the scene file", file));
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    auto parsed = camera::parse_json(text, file);
+    auto parsed = config::parse_json(text, file);
     if (!parsed) return tl::unexpected(parsed.error());
     std::string dir = std::filesystem::path(file).parent_path().string();
     if (dir.empty()) dir = ".";
-    camera::JsonFields top(*parsed, file, "");
+    config::JsonFields top(*parsed, file, "");
     if (!top.valid()) return tl::unexpected(top.finish().error());
     if (!top.has("camera")) return tl::unexpected(fmt::format("{}: camera: missing", file));
-    camera::JsonFields camera_fields = top.object("camera");
+    config::JsonFields camera_fields = top.object("camera");
     const camera::CameraConfig config = camera::read_camera_config(camera_fields, dir);
     if (auto ok = camera_fields.finish(); !ok) return tl::unexpected(ok.error());
-    camera::JsonFields film_fields = top.object("film");
+    config::JsonFields film_fields = top.object("film");
     const camera::FilmConfig film = camera::read_film_config(film_fields);
     if (auto ok = film_fields.finish(); !ok) return tl::unexpected(ok.error());
     if (auto ok = camera::check_camera_film(config, film, file); !ok)

@@ -1,11 +1,11 @@
 // camera_rays_time: what the camera alone costs in a render -- set-up (make_scene_camera: the
 // lens, its pupil grids or the cache's open and check) and every camera ray of the film, made
-// tile by tile in chunks of kChunk samples on a TBB arena, as render/renderer.cpp asks for them,
+// tile by tile in chunks of kChunk samples on a TBB arena, as render/frame/renderer.cpp asks for them,
 // but not traced into the scene. For the lens cache figures of docs/BENCHMARKS.md:
 //   build/bin/camera_rays_time SCENE.json [--camera pinhole] [--cache off|auto|FILE]
 //       [--plan pixel|radial] [--threads N] [--repeat R]
 // Each repeat makes the camera afresh (the live radial plan computes its bundles again). Tiles go
-// in the renderer's order (render/adaptive.h centre_out_order); with a cache, the line ends with
+// in the renderer's order (render/frame/adaptive.h centre_out_order); with a cache, the line ends with
 // its chunk loads and the peak of decompressed records it held.
 #include <algorithm>
 #include <atomic>
@@ -20,10 +20,10 @@
 #include <tbb/task_arena.h>
 #include <CLI/CLI.hpp>
 
-#include "render/adaptive.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/frame/adaptive.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 
 int main(int argc, char** argv) {
     using namespace lensbake;
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
     }
     camera::CameraConfig& cam = scene->camera;
     const camera::FilmConfig& film = scene->film;
-    if (!camera_type.empty()) cam.type = *camera::camera_type_from_string(camera_type);
+    if (!camera_type.empty()) cam.type = *config::from_name(camera::kCameraTypeNames, camera_type);
     if (cam.type != camera::CameraType::realistic) cam.focal_length_mm.reset();
 
     tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);

@@ -1,5 +1,12 @@
-# The `render` executable; its code (everything but main.cpp) is the library lensbake_render,
-# which the tests link (tests/render_*_test.cpp).
+# The `render` executable. Its parts, one folder each:
+#   scene/       scene files, meshes, the Embree scene
+#   camera/      the scene's camera: pinhole, thin lens, a real lens live or from a cache
+#   frame/       the frame loop: tiles, adaptive sampling, progress
+#   integrator/  surface light transport and light sampling
+#   volume/      media, grids (OpenVDB in a module of its own), the volume integrator
+#   bench/       `render bench`: run time against error (library lensbake_render_bench)
+# The core library lensbake_render is every folder but bench/; the tests link it
+# (tests/render_*_test.cpp), and only the benchmark's test links lensbake_render_bench.
 find_package(embree 3 REQUIRED)
 find_package(tinyobjloader REQUIRED)
 # OpenVDB for volumes (Debian's libopenvdb-dev). Its FindOpenVDB module also pulls in Boost and
@@ -13,17 +20,24 @@ set_target_properties(OpenVDB::openvdb PROPERTIES IMPORTED_LOCATION ${OPENVDB_LI
                       INTERFACE_INCLUDE_DIRECTORIES ${OPENVDB_INCLUDE_DIR})
 target_link_libraries(OpenVDB::openvdb INTERFACE TBB::tbb ${OPENVDB_IMATH_LIBRARY})
 
-file(GLOB LENSBAKE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(REMOVE_ITEM LENSBAKE_RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/volume_grid_openvdb.cpp)
+file(GLOB LENSBAKE_RENDER_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/scene/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/camera/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/frame/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/integrator/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/volume/*.cpp)
+list(REMOVE_ITEM LENSBAKE_RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/volume/grid_openvdb.cpp)
 add_library(lensbake_render STATIC ${LENSBAKE_RENDER_SOURCES})
 target_link_libraries(lensbake_render PUBLIC lensbake_common embree tinyobjloader::tinyobjloader
-                      PRIVATE CLI11::CLI11 PkgConfig::XXHASH  # render bench
-                      ${CMAKE_DL_LIBS})                       # the OpenVDB module
+                      PRIVATE ${CMAKE_DL_LIBS})  # the OpenVDB module
 
-# The OpenVDB module (render/volume_grid_module.h): the renderer's only code that links OpenVDB,
+# `render bench` (render/bench/): outside the core library, linked by the executable and its test.
+file(GLOB LENSBAKE_RENDER_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+add_library(lensbake_render_bench STATIC ${LENSBAKE_RENDER_BENCH_SOURCES})
+target_link_libraries(lensbake_render_bench PUBLIC lensbake_render
+                      PRIVATE CLI11::CLI11 PkgConfig::XXHASH)
+
+# The OpenVDB module (render/volume/grid_module.h): the renderer's only code that links OpenVDB,
 # loaded (dlopen) when a scene reads its first VDB grid, never otherwise. Beside the executables.
-add_library(lensbake_vdb MODULE volume_grid_openvdb.cpp volume_majorant.cpp)
+add_library(lensbake_vdb MODULE volume/grid_openvdb.cpp volume/majorant.cpp)
 target_include_directories(lensbake_vdb PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_options(lensbake_vdb PRIVATE ${LENSBAKE_FLAGS})
 target_link_libraries(lensbake_vdb PRIVATE OpenVDB::openvdb fmt::fmt glm::glm tl::expected)
@@ -34,7 +48,7 @@ target_compile_definitions(lensbake_render PRIVATE
 add_dependencies(lensbake_render lensbake_vdb)  # whatever links the renderer finds the module
 
 add_executable(render main.cpp)
-target_link_libraries(render PRIVATE lensbake_render CLI11::CLI11)
+target_link_libraries(render PRIVATE lensbake_render_bench CLI11::CLI11)
 
 # The scenes' generated volumes (tools/make_volumes.cpp): written into scenes/volumes/ (git-
 # ignored) by the build, so that a fresh clone renders its volume scenes with nothing downloaded.

@@ -12,11 +12,11 @@
 #include <CLI/CLI.hpp>
 
 #include "common/image/image_io.h"
-#include "render/bench.h"
-#include "render/progress.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/bench/bench.h"
+#include "render/frame/progress.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 
 namespace {
 
@@ -80,7 +80,7 @@ int run(int argc, char** argv) {
     app.add_flag("--spectral", spectral,
                  "realistic camera: each sample at its own wavelength (chromatic aberration of a "
                  "lens with dispersion; docs/spectral.md)");
-    // the realistic camera's rays: a lens cache or live tracing (render/lens_source.h)
+    // the realistic camera's rays: a lens cache or live tracing (render/camera/lens_source.h)
     render::LensSourceOptions lens_options;
     lens_options.cache = "auto";
     std::string plan_name = "pixel";
@@ -91,7 +91,7 @@ int run(int argc, char** argv) {
     auto* plan_option = app.add_option("--plan", plan_name, "realistic camera's sample plan")
                             ->check(CLI::IsMember({"pixel", "radial"}))
                             ->capture_default_str();
-    // adaptive sampling (render/adaptive.h, docs/adaptive-sampling.md)
+    // adaptive sampling (render/frame/adaptive.h, docs/adaptive-sampling.md)
     bool adaptive = false, aov = false;
     std::optional<double> target_error;
     std::optional<int> min_spp, max_spp;
@@ -143,9 +143,9 @@ int run(int argc, char** argv) {
     if (max_spp) film.spp = *max_spp;  // adaptive: the passes and the cache key follow it
     if (seed) film.seed = *seed;
     if (exposure) film.exposure_stops = *exposure;
-    if (!camera_type.empty()) cam.type = *camera::camera_type_from_string(camera_type);
+    if (!camera_type.empty()) cam.type = *config::from_name(camera::kCameraTypeNames, camera_type);
     if (!lens_path.empty()) {
-        cam.lens_path = camera::resolve_scene_path(lens_path, ".");
+        cam.lens_path = config::resolve_scene_path(lens_path, ".");
         if (cam.lens_path.empty())
             return fail(fmt::format("--lens: file not found: \"{}\"", lens_path));
     }
@@ -154,7 +154,7 @@ int run(int argc, char** argv) {
     if (fstop) cam.fstop = *fstop, cam.aperture_mm.reset();
     if (blades) cam.aperture.blades = *blades, cam.aperture.mask_path.clear();
     if (!aperture_mask.empty()) {
-        cam.aperture.mask_path = camera::resolve_scene_path(aperture_mask, ".");
+        cam.aperture.mask_path = config::resolve_scene_path(aperture_mask, ".");
         if (cam.aperture.mask_path.empty())
             return fail(fmt::format("--aperture-mask: file not found: \"{}\"", aperture_mask));
         cam.aperture.blades.reset(), cam.aperture.roundness.reset();

@@ -454,7 +454,7 @@ TEST_CASE("scene: aperture keys override the lens file's stop", "[aperture]") {
             R"({{"camera": {{"type": "realistic", "lens": "lenses/double-gauss-50mm.lens",
                              "fstop": 2.8 {}}}, "film": {{"width": 40, "height": 30}}}})",
             camera_keys);
-        auto json = camera::parse_json(text, "scene.json");
+        auto json = config::parse_json(text, "scene.json");
         REQUIRE(json);
         return camera::read_camera_film(*json, (temp_dir() / "scene.json").string());
     };
@@ -483,7 +483,7 @@ TEST_CASE("scene: bad aperture keys name the key", "[aperture]") {
             R"({{"camera": {{"type": "realistic", "lens": "lenses/double-gauss-50mm.lens",
                              "fstop": 2.8 {}}}, "film": {{"width": 40, "height": 30}}}})",
             camera_keys);
-        auto json = camera::parse_json(text, "scene.json");
+        auto json = config::parse_json(text, "scene.json");
         REQUIRE(json);
         return camera::read_camera_film(*json, (temp_dir() / "scene.json").string());
     };

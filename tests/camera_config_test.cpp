@@ -15,6 +15,7 @@
 #include "common/camera/thin_lens_camera.h"
 
 using namespace lensbake::camera;
+using namespace lensbake::config;
 using Catch::Matchers::Contains;
 
 namespace {

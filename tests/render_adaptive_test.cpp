@@ -1,4 +1,4 @@
-// Adaptive sampling (render/adaptive.h): the estimator and the dilation against values worked
+// Adaptive sampling (render/frame/adaptive.h): the estimator and the dilation against values worked
 // out by hand, the pass logic on hand-made sums, and on rendered scenes: the same rays as a
 // uniform render, region means that agree with a uniform high-spp image within the noise, error
 // that falls as the target tightens, thread-count independence, samples that concentrate in an
@@ -25,11 +25,11 @@
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
 #include "common/image/srgb.h"
-#include "render/adaptive.h"
-#include "render/lens_source.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/frame/adaptive.h"
+#include "render/camera/lens_source.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 
 using namespace lensbake;
 using namespace lensbake::render;

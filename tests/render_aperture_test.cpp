@@ -15,10 +15,10 @@
 #include "common/cache/writer.h"
 #include "common/camera/live_lens.h"
 #include "common/optics/aperture_shape.h"
-#include "render/lens_source.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/camera/lens_source.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 #include "tests/temp_dir.h"
 
 using namespace lensbake;

@@ -1,4 +1,4 @@
-// The bench (render/bench.h, render/plot_svg.h): equal-error interpolation against hand-worked
+// The bench (render/bench/bench.h, render/bench/plot_svg.h): equal-error interpolation against hand-worked
 // power laws, the plot's axes, and a smoke run of `render bench` on a tiny scene: its CSV has the
 // documented columns and one row per run, cached and live modes of one plan measure the same
 // error (their images are bit-identical), the SVG is well-formed with a polyline per mode, and
@@ -19,8 +19,8 @@
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
-#include "render/bench.h"
-#include "render/plot_svg.h"
+#include "render/bench/bench.h"
+#include "render/bench/plot_svg.h"
 
 using namespace lensbake;
 using namespace lensbake::render;

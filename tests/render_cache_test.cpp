@@ -1,4 +1,4 @@
-// The renderer with a lens cache (render/lens_source.h): a lossless cache renders the live
+// The renderer with a lens cache (render/camera/lens_source.h): a lossless cache renders the live
 // image bit for bit (pixel and radial plans, 1 and 2 threads); every broken or foreign cache is
 // detected with its own message and the render traces live and gives the live image; a cache
 // that fails mid-render is rendered again correctly; the cached camera skips the pupil grids.
@@ -24,10 +24,10 @@
 #include "common/camera/live_lens.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
-#include "render/lens_source.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/camera/lens_source.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 
 using namespace lensbake;
 using namespace lensbake::render;

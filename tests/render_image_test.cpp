@@ -1,4 +1,4 @@
-// Rendering (render/renderer.h): where things land in the image, radiometry against values
+// Rendering (render/frame/renderer.h): where things land in the image, radiometry against values
 // derived by hand, and determinism across thread counts.
 #include <cmath>
 #include <cstring>
@@ -14,10 +14,10 @@
 #include <glm/geometric.hpp>
 
 #include "common/sampling/random.h"
-#include "render/renderer.h"
-#include "render/sample_stream.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/frame/renderer.h"
+#include "render/frame/sample_stream.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 
 using namespace lensbake;
 using namespace lensbake::render;

@@ -11,9 +11,9 @@
 
 #include "common/camera/live_lens.h"
 #include "common/optics/trace.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 
 using namespace lensbake;
 

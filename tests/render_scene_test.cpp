@@ -1,5 +1,5 @@
-// Scene files (render/scene_file.h): what a valid file gives, and the errors every kind of
-// mistake produces (docs/scene-format.md). Also OBJ loading (render/mesh.h).
+// Scene files (render/scene/scene_file.h): what a valid file gives, and the errors every kind of
+// mistake produces (docs/scene-format.md). Also OBJ loading (render/scene/mesh.h).
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -9,8 +9,8 @@
 #include <catch2/catch.hpp>
 #include <glm/geometric.hpp>
 
-#include "render/mesh.h"
-#include "render/scene_file.h"
+#include "render/scene/mesh.h"
+#include "render/scene/scene_file.h"
 
 using namespace lensbake::render;
 using Catch::Matchers::Contains;

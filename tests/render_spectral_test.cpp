@@ -1,4 +1,4 @@
-// The spectral film (render/renderer.h, docs/spectral.md): exposure matches the RGB film, a lens
+// The spectral film (render/frame/renderer.h, docs/spectral.md): exposure matches the RGB film, a lens
 // without dispersion renders the RGB image within the wavelength noise, and with spectral on
 // cached and live rays (pixel and radial plans) and 1 or 2 threads give the same image bit for
 // bit.
@@ -22,10 +22,10 @@
 #include "common/color/linear_srgb.h"
 #include "common/color/rgb_to_spectrum.h"
 #include "common/color/wavelength_sampling.h"
-#include "render/lens_source.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
+#include "render/camera/lens_source.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
 #include "tests/temp_dir.h"
 
 using namespace lensbake;

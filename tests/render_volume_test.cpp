@@ -1,4 +1,4 @@
-// Participating media (render/medium.h, volume_grid.h, volume_majorant.h, volume_integrator.h):
+// Participating media (render/volume/medium.h, volume/grid.h, volume/majorant.h, volume_integrator.h):
 // no OpenVDB without a VDB volume; majorants that bound the interpolated grid and a DDA that
 // visits the right blocks (worked by hand); homogeneous transmittance exp(-sigma_t d), exactly
 // and through delta tracking and rendering; a constant VDB grid renders as the homogeneous fog;
@@ -35,14 +35,14 @@
 #include "common/camera/live_lens.h"
 #include "common/image/image.h"
 #include "common/image/metrics.h"
-#include "render/medium.h"
-#include "render/phase_function.h"
-#include "render/renderer.h"
-#include "render/scene_camera.h"
-#include "render/scene_file.h"
-#include "render/volume_blackbody.h"
-#include "render/volume_grid.h"
-#include "render/volume_majorant.h"
+#include "render/volume/medium.h"
+#include "render/volume/phase_function.h"
+#include "render/frame/renderer.h"
+#include "render/camera/scene_camera.h"
+#include "render/scene/scene_file.h"
+#include "render/volume/blackbody.h"
+#include "render/volume/grid.h"
+#include "render/volume/majorant.h"
 #include "tests/temp_dir.h"
 
 using namespace lensbake;

@@ -37,7 +37,7 @@ inline constexpr std::uint32_t kHeaderBytes = 512;
 inline constexpr std::uint32_t kIndexEntryBytes = 48;
 inline constexpr std::uint32_t kRecordBytes = 32;        // pixel layout (ray32)
 inline constexpr std::uint32_t kRadialRecordBytes = 40;  // radial layout (ray40)
-inline constexpr std::uint32_t kCacheTileSize = 16;  // = render/renderer.h kTileSize
+inline constexpr std::uint32_t kCacheTileSize = 16;  // = render/frame/renderer.h kTileSize
 inline constexpr std::uint32_t kFirstPassSamples = 16;
 inline constexpr std::uint32_t kPassGrowth = 4;
 inline constexpr std::uint32_t kMaxChunkSamples = 256;  // pixel chunks: <= 2 MiB raw

@@ -11,6 +11,7 @@
 #include <xxhash.h>
 
 #include "common/cache/format.h"
+#include "common/config/search_path.h"
 #include "common/optics/glass.h"
 
 namespace lensbake::cache {
@@ -133,9 +134,7 @@ std::string cache_file_name(const CacheKey& key) {
                        camera::to_string(key.layout), hex(cache_key_hash(key)));
 }
 
-std::string default_cache_dir() {
-    return std::string(LENSBAKE_SOURCE_DIR) + "/caches";
-}
+std::string default_cache_dir() { return config::cache_folder(); }
 
 camera::RadialPlan radial_plan_of(const CacheKey& key) {
     return {key.radial_bin_width_mm, key.radial_bin_count, key.radial_bundle_size};

@@ -36,10 +36,8 @@
 // | seed     | int >= 0    |       | 0       | seed of every random decision                  |
 // | exposure | number      | stops | 0       | PNG output scale 2^exposure (EXR, PFM: linear) |
 //
-// JsonFields, the reader both blocks use, is also what the renderer reads the rest of a scene
-// file with: it checks types and ranges, names the key path in every message ("scene.json:
-// shapes[3].radius: expected a positive number, got -1") and rejects unknown keys, suggesting
-// the closest valid one.
+// Both blocks are read with config::JsonFields (common/config/json_fields.h), as the rest of a
+// scene file is.
 
 #include <cstdint>
 #include <optional>
@@ -52,90 +50,23 @@
 #include <tl/expected.hpp>
 
 #include "common/camera/live_lens.h"
+#include "common/config/json_fields.h"
 
 namespace lensbake::camera {
-
-// --- reading JSON objects with key paths in every message -------------------------------------
-
-// Parses JSON text; errors: "file:line:col: message", and duplicate keys in an object.
-tl::expected<nlohmann::json, std::string> parse_json(std::string_view text, std::string_view file);
-
-// Reads and parses a JSON file; errors as parse_json's, or "path: cannot open the scene file".
-tl::expected<nlohmann::json, std::string> load_json(const std::string& path);
-
-// A short description of a JSON value for messages: numbers and strings as written, "an array",
-// "an object", "null", "true"/"false".
-std::string describe_json(const nlohmann::json& value);
-
-// Reads one JSON object. Every accessor marks its key as known; the first problem is kept and
-// later reads return their defaults. finish() reports that problem, or keys nobody asked for
-// (misspelt keys) with the closest known key; those come first when the problem is a missing
-// key (often the misspelt one).
-class JsonFields {
-public:
-    JsonFields(const nlohmann::json& value, std::string file, std::string path);
-
-    // The value of `key` (nullptr when absent); marks the key as known.
-    const nlohmann::json* get(std::string_view key);
-    bool has(std::string_view key) const { return object_ && object_->contains(key); }
-
-    double number(std::string_view key, double fallback);
-    double positive(std::string_view key, double fallback);
-    std::optional<double> optional_positive(std::string_view key);
-    double required_positive(std::string_view key);
-    double fraction(std::string_view key, double fallback);  // in [0, 1]
-    int integer(std::string_view key, int fallback, int min, int max);
-    std::uint64_t unsigned_integer(std::string_view key, std::uint64_t fallback);
-    std::string string(std::string_view key, std::string_view fallback);
-    std::string required_string(std::string_view key);
-    // One of `choices`; returns its index (fallback when absent, -1 when required and absent).
-    int choice(std::string_view key, const std::vector<std::string_view>& choices, int fallback);
-    glm::dvec3 vec3(std::string_view key, glm::dvec3 fallback);
-    glm::dvec3 required_vec3(std::string_view key);
-    // A colour: one number (grey) or [r, g, b]; every component in [0, max].
-    glm::dvec3 color(std::string_view key, glm::dvec3 fallback, double max);
-    glm::dvec3 required_color(std::string_view key, double max);
-    // A file path: resolved against the scene file's folder, then the project root.
-    std::string required_file(std::string_view key, const std::string& scene_dir);
-    // A nested object (the returned reader is invalid when the key is absent or not an object).
-    JsonFields object(std::string_view key);
-
-    // Records a problem with `key` (or with the object itself when key is empty), unless one is
-    // recorded already.
-    void fail(std::string_view key, std::string_view message);
-    std::string key_path(std::string_view key) const;
-    bool ok() const { return error_.empty(); }
-    bool valid() const { return object_ != nullptr; }
-
-    // The first problem (unknown keys first when it is a missing key).
-    tl::expected<void, std::string> finish() const;
-
-    const std::string& file() const { return file_; }
-    const std::string& path() const { return path_; }
-
-private:
-    const nlohmann::json* object_ = nullptr;
-    std::string file_;
-    std::string path_;
-    std::vector<std::string> known_;
-    std::string error_;
-    bool missing_ = false;  // error_ is a missing key: unknown keys are reported before it
-    void fail_missing(std::string_view key, std::string_view message);
-};
-
-// The folder a scene file's relative paths start from ("." for a bare file name).
-std::string scene_folder(const std::string& scene_file);
-
-// Resolves a path from a scene file: absolute paths as they are, relative ones against the scene
-// file's folder and then the project root. Empty when no such file exists.
-std::string resolve_scene_path(const std::string& path, const std::string& scene_dir);
 
 // --- the camera and film blocks -----------------------------------------------------------------
 
 enum class CameraType { realistic, thin_lens, pinhole };
 
-const char* to_string(CameraType type);  // "realistic", "thinlens", "pinhole"
-std::optional<CameraType> camera_type_from_string(std::string_view name);
+inline constexpr config::NameTable<CameraType, 3> kCameraTypeNames{{
+    {CameraType::realistic, "realistic"},
+    {CameraType::thin_lens, "thinlens"},
+    {CameraType::pinhole, "pinhole"},
+}};
+
+inline std::string_view to_string(CameraType type) {
+    return config::name_of(kCameraTypeNames, type);
+}
 
 struct CameraConfig {
     CameraType type = CameraType::pinhole;
@@ -162,12 +93,14 @@ struct FilmConfig {
 };
 
 inline constexpr double kDefaultFocalLengthMm = 50.0;
+inline constexpr int kMaxFilmSize = 16384;  // pixels per side
+inline constexpr int kMaxSpp = 1000000;
 
 // The scene's "camera" block. `fields` is that block's reader (errors name its path).
-CameraConfig read_camera_config(JsonFields& fields, const std::string& scene_dir);
+CameraConfig read_camera_config(config::JsonFields& fields, const std::string& scene_dir);
 
 // The scene's "film" block.
-FilmConfig read_film_config(JsonFields& fields);
+FilmConfig read_film_config(config::JsonFields& fields);
 
 // Checks what only the blocks together (and the command line's overrides) decide: a realistic
 // camera has a lens, aperture_mm and fstop are not both set, the view is not degenerate, and the

@@ -1,0 +1,325 @@
+#include "render/integrator/integrator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <glm/geometric.hpp>
+
+#include "render/volume/volume_integrator.h"
+
+namespace lensbake::render {
+
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+// An orthonormal basis around a unit n (Duff et al. 2017, "Building an orthonormal basis,
+// revisited").
+inline void basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
+    const float sign = std::copysign(1.0f, n.z);
+    const float a = -1.0f / (sign + n.z);
+    const float c = n.x * n.y * a;
+    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * c, -sign * n.x);
+    b = glm::vec3(c, sign + n.y * n.y * a, -n.y);
+}
+
+// Is the segment from a (offset) surface origin to a point on a light blocked? The ray stops a
+// light-side offset short of the target, so that the light's own surface never counts as an
+// occluder however far the scene lies from the origin.
+inline bool segment_occluded(const Integrator& in, const glm::vec3& origin,
+                             const glm::vec3& target) {
+    const glm::vec3 d = target - origin;
+    const float length = std::sqrt(glm::dot(d, d));
+    const float t_far = length - ray_offset(target);
+    if (!(t_far > 0.0f)) return false;
+    return occluded(in, origin, d / length, t_far);
+}
+
+// Irradiance-like sum over the lights at p: sum of L cos / pdf per light (one sample each), so
+// that reflected radiance = albedo / pi * sum. n_s, n_g: shading and geometric normals on the
+// side the light must arrive from. kMedia: each shadow ray is weighted by the media's
+// transmittance (volume_integrator.h; `bounce` numbers its random stream).
+template <bool kMedia>
+glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3& n_s,
+                       const glm::vec3& n_g, const SampleStream& samples, std::uint32_t dim,
+                       [[maybe_unused]] int bounce, std::uint64_t& rays) {
+    const glm::vec3 origin = p + n_g * ray_offset(p);
+    glm::vec3 sum(0.0f);
+    for (size_t i = 0; i < in.lights.size(); ++i) {
+        const LightData& light = in.lights[i];
+        const std::uint32_t d = dim + 2 + 2 * static_cast<std::uint32_t>(i);
+        switch (light.kind) {
+            case LightKind::point: {
+                glm::vec3 wi = light.position - p;
+                const float dist2 = glm::dot(wi, wi);
+                const float dist = std::sqrt(dist2);
+                wi /= dist;
+                const float cos_s = glm::dot(n_s, wi);
+                if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;  // behind the surface
+                ++rays;
+                if (segment_occluded(in, origin, light.position)) break;
+                if constexpr (kMedia) {
+                    sum += light.emission *
+                           (shadow_transmittance(in, origin, light.position, samples, bounce, i) *
+                            cos_s / dist2);
+                    break;
+                }
+                sum += light.emission * (cos_s / dist2);  // E = I cos / r^2
+                break;
+            }
+            case LightKind::quad: {
+                // one-sided: nothing reaches points behind the light's plane
+                if (glm::dot(light.normal, p - light.position) <= 0.0f) break;
+                // nothing reaches a point whose tangent plane has the whole light below it
+                const glm::vec3 c0 = light.position - p;
+                if (glm::dot(n_g, c0) <= 0.0f && glm::dot(n_g, c0 + light.edge_u) <= 0.0f &&
+                    glm::dot(n_g, c0 + light.edge_v) <= 0.0f &&
+                    glm::dot(n_g, c0 + light.edge_u + light.edge_v) <= 0.0f)
+                    break;
+                const glm::vec3 q = c0 + samples.uniform(d) * light.edge_u +
+                                    samples.uniform(d + 1) * light.edge_v;  // uniform in area
+                const float dist2 = glm::dot(q, q);
+                const float dist = std::sqrt(dist2);
+                const glm::vec3 wi = q / dist;
+                const float cos_s = glm::dot(n_s, wi);
+                const float cos_l = -glm::dot(light.normal, wi);
+                if (cos_s <= 0.0f || cos_l <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
+                ++rays;
+                if (segment_occluded(in, origin, p + q)) break;
+                if constexpr (kMedia) {
+                    sum += light.emission *
+                           (shadow_transmittance(in, origin, p + q, samples, bounce, i) * cos_s *
+                            cos_l * light.area_m2 / dist2);
+                    break;
+                }
+                // area sampling: L cos_s cos_l / r^2 / (1 / A)
+                sum += light.emission * (cos_s * cos_l * light.area_m2 / dist2);
+                break;
+            }
+            case LightKind::sphere: {
+                const glm::vec3 dc = light.position - p;
+                const float dist2 = glm::dot(dc, dc);
+                const float r2 = light.radius_m * light.radius_m;
+                if (dist2 <= r2) break;                           // inside the light
+                if (glm::dot(n_g, dc) <= -light.radius_m) break;  // wholly below the horizon
+                // uniform in the cone the sphere subtends: pdf = 1 / (2 pi (1 - cos_max))
+                const float dist = std::sqrt(dist2);
+                const glm::vec3 w = dc / dist;
+                const float sin2_max = r2 / dist2;
+                const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
+                const float one_minus_cos_max = sin2_max / (1.0f + cos_max);
+                const float cos_t = 1.0f - samples.uniform(d) * one_minus_cos_max;
+                const float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
+                const float phi = 2.0f * kPi * samples.uniform(d + 1);
+                glm::vec3 t, b;
+                basis(w, t, b);
+                const glm::vec3 wi =
+                    (std::cos(phi) * sin_t) * t + (std::sin(phi) * sin_t) * b + cos_t * w;
+                const float cos_s = glm::dot(n_s, wi);
+                if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
+                // distance to the sphere's near side along wi
+                const float along = glm::dot(dc, wi);
+                const float off2 = std::max(0.0f, dist2 - along * along);
+                const float t_hit = along - std::sqrt(std::max(0.0f, r2 - off2));
+                ++rays;
+                if (segment_occluded(in, origin, p + wi * t_hit)) break;
+                if constexpr (kMedia) {
+                    sum += light.emission *
+                           (shadow_transmittance(in, origin, p + wi * t_hit, samples, bounce, i) *
+                            cos_s * 2.0f * kPi * one_minus_cos_max);
+                    break;
+                }
+                sum += light.emission * (cos_s * 2.0f * kPi * one_minus_cos_max);
+                break;
+            }
+            case LightKind::environment: {
+                // cosine-weighted hemisphere: L cos / (cos / pi) = pi L
+                const float r = std::sqrt(samples.uniform(d));
+                const float phi = 2.0f * kPi * samples.uniform(d + 1);
+                glm::vec3 t, b;
+                basis(n_s, t, b);
+                const float z = std::sqrt(std::max(0.0f, 1.0f - r * r));
+                const glm::vec3 wi = (r * std::cos(phi)) * t + (r * std::sin(phi)) * b + z * n_s;
+                if (glm::dot(n_g, wi) <= 0.0f) break;
+                ++rays;
+                if (occluded(in, origin, wi, kInfinity)) break;
+                if constexpr (kMedia) {
+                    sum += light.emission *
+                           (shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i) *
+                            kPi);
+                    break;
+                }
+                sum += light.emission * kPi;
+                break;
+            }
+        }
+    }
+    return sum;
+}
+
+// Smith's masking term for GGX: G1 = 2 / (1 + sqrt(1 + alpha^2 tan^2 theta)).
+inline float smith_g1(float cos_theta, float alpha) {
+    const float cos2 = cos_theta * cos_theta;
+    const float tan2 = std::max(0.0f, 1.0f - cos2) / cos2;
+    return 2.0f / (1.0f + std::sqrt(1.0f + alpha * alpha * tan2));
+}
+
+// A GGX reflection direction by sampling visible normals (Heitz 2018, "Sampling the GGX
+// distribution of visible normals"), in the local frame where the normal is +z. The estimator
+// f cos / pdf is F G1(wi) (F = the tint, applied by the caller); 0 when wi leaves below.
+inline float sample_ggx(const glm::vec3& wo, float alpha, float u1, float u2, glm::vec3& wi) {
+    const glm::vec3 vh = glm::normalize(glm::vec3(alpha * wo.x, alpha * wo.y, wo.z));
+    const float len2 = vh.x * vh.x + vh.y * vh.y;
+    const glm::vec3 t1 =
+        len2 > 0.0f ? glm::vec3(-vh.y, vh.x, 0.0f) / std::sqrt(len2) : glm::vec3(1.0f, 0.0f, 0.0f);
+    const glm::vec3 t2 = glm::cross(vh, t1);
+    const float r = std::sqrt(u1);
+    const float phi = 2.0f * kPi * u2;
+    const float p1 = r * std::cos(phi);
+    const float s = 0.5f * (1.0f + vh.z);
+    const float p2 = (1.0f - s) * std::sqrt(std::max(0.0f, 1.0f - p1 * p1)) + s * r * std::sin(phi);
+    const glm::vec3 nh =
+        p1 * t1 + p2 * t2 + std::sqrt(std::max(0.0f, 1.0f - p1 * p1 - p2 * p2)) * vh;
+    const glm::vec3 m =
+        glm::normalize(glm::vec3(alpha * nh.x, alpha * nh.y, std::max(1e-6f, nh.z)));
+    wi = 2.0f * glm::dot(wo, m) * m - wo;
+    if (wi.z <= 0.0f) return 0.0f;
+    return smith_g1(wi.z, alpha);
+}
+
+}  // namespace
+
+Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
+    Integrator in;
+    in.geometry = &geometry;
+    in.materials = scene.materials;
+    in.max_depth = scene.render.max_depth;
+    for (const Light& light : scene.lights) {
+        LightData l;
+        if (const auto* p = std::get_if<PointLight>(&light)) {
+            l.kind = LightKind::point;
+            l.position = glm::vec3(p->position);
+            l.emission = p->intensity;
+        } else if (const auto* q = std::get_if<QuadLight>(&light)) {
+            l.kind = LightKind::quad;
+            l.position = glm::vec3(q->corner);
+            l.edge_u = glm::vec3(q->edge_u);
+            l.edge_v = glm::vec3(q->edge_v);
+            const glm::dvec3 n = glm::cross(q->edge_u, q->edge_v);
+            l.normal = glm::vec3(glm::normalize(n));
+            l.area_m2 = static_cast<float>(glm::length(n));
+            l.emission = q->radiance;
+        } else if (const auto* s = std::get_if<SphereLight>(&light)) {
+            l.kind = LightKind::sphere;
+            l.position = glm::vec3(s->center);
+            l.radius_m = static_cast<float>(s->radius);
+            l.emission = s->radiance;
+        } else if (const auto* e = std::get_if<EnvironmentLight>(&light)) {
+            l.kind = LightKind::environment;
+            l.emission = e->radiance;
+            in.environment = e->radiance;
+        }
+        in.lights.push_back(l);
+    }
+    in.stride = 2 + 2 * static_cast<std::uint32_t>(in.lights.size());
+    return in;
+}
+
+RayHit intersect(const Integrator& in, const glm::vec3& o, const glm::vec3& d) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh;
+    rh.ray.org_x = o.x, rh.ray.org_y = o.y, rh.ray.org_z = o.z;
+    rh.ray.dir_x = d.x, rh.ray.dir_y = d.y, rh.ray.dir_z = d.z;
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = kInfinity;
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(in.geometry->handle(), &context, &rh);
+    return RayHit{rh.ray.tfar, rh.hit.geomID, rh.hit.primID, rh.hit.instID[0], rh.hit.u, rh.hit.v};
+}
+
+template <bool kMedia>
+glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
+                   const SampleStream& samples, std::uint64_t& rays) {
+    glm::vec3 result(0.0f);
+    glm::vec3 throughput(1.0f);
+    for (int bounce = 0;; ++bounce) {
+        if constexpr (kMedia) {  // a collision in a medium before the hit ends the path there
+            glm::vec3 scattered;
+            if (medium_interaction(in, o, d, hit, samples, bounce, rays, scattered))
+                return result + throughput * scattered;
+        }
+        if (hit.geom_id == RTC_INVALID_GEOMETRY_ID) {
+            result += throughput * in.environment;
+            return result;
+        }
+        SurfaceHit s =
+            in.geometry->surface(o, d, hit.t, hit.geom_id, hit.prim_id, hit.inst_id, hit.u, hit.v);
+        if (s.light >= 0) {  // a light's own surface: it emits and reflects nothing
+            const LightData& light = in.lights[s.light];
+            if (light.kind != LightKind::quad || glm::dot(d, light.normal) < 0.0f)
+                result += throughput * light.emission;
+            return result;
+        }
+        // two-sided surfaces: shade the side the ray arrives on
+        if (glm::dot(s.n_geometric, d) > 0.0f) {
+            s.n_geometric = -s.n_geometric;
+            s.n_shading = -s.n_shading;
+        }
+        const Material& m = in.materials[s.material];
+        const std::uint32_t dim =
+            sampling::dim::first_integrator + static_cast<std::uint32_t>(bounce) * in.stride;
+        if (m.kind == MaterialKind::emissive) {
+            result += throughput * m.radiance;
+            return result;
+        }
+        if (m.albedo != glm::vec3(0.0f))
+            result += throughput * m.albedo *
+                      (direct_light<kMedia>(in, s.p, s.n_shading, s.n_geometric, samples, dim,
+                                            bounce, rays) /
+                       kPi);
+        if (m.kind == MaterialKind::diffuse || bounce >= in.max_depth) return result;
+
+        // specular reflection: one ray, about the shading normal
+        glm::vec3 wi;
+        const glm::vec3 wo = -d;
+        glm::vec3 n = s.n_shading;
+        if (glm::dot(n, wo) <= 0.0f) n = s.n_geometric;  // interpolated normal faces away
+        if (m.kind == MaterialKind::mirror) {
+            wi = 2.0f * glm::dot(wo, n) * n - wo;
+            throughput *= m.tint;
+        } else {
+            glm::vec3 t, b;
+            basis(n, t, b);
+            const glm::vec3 wo_local(glm::dot(wo, t), glm::dot(wo, b), glm::dot(wo, n));
+            glm::vec3 wi_local;
+            const float alpha = m.roughness * m.roughness;
+            const float weight = sample_ggx(wo_local, alpha, samples.uniform(dim),
+                                            samples.uniform(dim + 1), wi_local);
+            if (weight == 0.0f) return result;
+            wi = wi_local.x * t + wi_local.y * b + wi_local.z * n;
+            throughput *= m.tint * weight;
+        }
+        if (glm::dot(wi, s.n_geometric) <= 0.0f || throughput == glm::vec3(0.0f)) return result;
+        o = s.p + s.n_geometric * ray_offset(s.p);
+        d = glm::normalize(wi);
+        ++rays;
+        hit = intersect(in, o, d);
+    }
+}
+
+template glm::vec3 radiance<false>(const Integrator&, glm::vec3, glm::vec3, RayHit,
+                                   const SampleStream&, std::uint64_t&);
+template glm::vec3 radiance<true>(const Integrator&, glm::vec3, glm::vec3, RayHit,
+                                  const SampleStream&, std::uint64_t&);
+
+}  // namespace lensbake::render

@@ -1,0 +1,109 @@
+#pragma once
+// Recursive (Whitted-style) ray tracing, as in Andrews & Lubitz 2019:
+//  - emitters (quad and sphere lights, emissive materials, the environment) are seen directly
+//    and in reflections; point lights are not visible;
+//  - at a diffuse surface (and under the albedo of mirror and glossy materials) direct light
+//    from every light, one sample per light per hit, with a shadow ray; lights that cannot
+//    reach the point get no ray (a quad light facing away, a light below the tangent plane);
+//    diffuse surfaces do not recurse;
+//  - mirror (tinted) and glossy reflection (GGX, visible-normal sampling; the weight tint *
+//    G1(wi) never exceeds tint, so energy is never created) recurse, up to max_depth
+//    reflection rays per camera ray.
+// Nothing allocates per sample; the random numbers are SampleStream's (sample_stream.h).
+//
+// Participating media (render/volume/volume_integrator.h) live in radiance<true>; the renderer picks
+// radiance<false> once per render for a scene without volumes, which runs no medium code at all.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <embree3/rtcore.h>
+#include <glm/vec3.hpp>
+
+#include "render/scene/embree_scene.h"
+#include "render/frame/sample_stream.h"
+#include "render/scene/scene.h"
+
+namespace lensbake::render {
+
+enum class LightKind : std::uint8_t { point, quad, sphere, environment };
+
+// A light as the integrator samples it (scene space).
+struct LightData {
+    LightKind kind = LightKind::point;
+    glm::vec3 position{0.0f};  // point: position; quad: corner; sphere: centre
+    glm::vec3 edge_u{0.0f}, edge_v{0.0f};
+    glm::vec3 normal{0.0f};    // quad: unit emitting side
+    float area_m2 = 0.0f;      // quad
+    float radius_m = 0.0f;     // sphere
+    glm::vec3 emission{0.0f};  // point: intensity W/sr; others: radiance W/(m^2 sr)
+};
+
+struct Media;  // render/volume/medium.h
+
+struct Integrator {
+    const EmbreeScene* geometry = nullptr;
+    std::vector<Material> materials;
+    std::vector<LightData> lights;  // Scene::lights order (light index = hit's light)
+    glm::vec3 environment{0.0f};    // radiance of rays that leave the scene
+    int max_depth = 5;
+    std::uint32_t stride = 2;  // random dimensions per bounce
+    // Last, so that the fields above keep their offsets: radiance<false> is then the code of a
+    // renderer without volumes, instruction for instruction (docs/BENCHMARKS.md, "Volumes").
+    const Media* media = nullptr;  // the scene's volumes; null: none (use radiance<false>)
+};
+
+Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry);
+
+// The first hit of a ray as Embree reports it (geom_id == RTC_INVALID_GEOMETRY_ID: a miss).
+struct RayHit {
+    float t = 0.0f;
+    unsigned geom_id = RTC_INVALID_GEOMETRY_ID;
+    unsigned prim_id = RTC_INVALID_GEOMETRY_ID;
+    unsigned inst_id = RTC_INVALID_GEOMETRY_ID;
+    float u = 0.0f, v = 0.0f;
+};
+
+// Offset of secondary ray origins along the geometric normal (and of shadow segments' ends
+// short of a light): well above the float error of a hit point (a few ulp of its coordinates),
+// well below any feature of a scene in metres.
+inline float ray_offset(const glm::vec3& p) {
+    return 2e-5f * (1.0f + std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}));
+}
+
+// Does anything lie on o + t d, 0 <= t < t_far (one Embree occlusion ray)?
+inline bool occluded(const Integrator& in, const glm::vec3& o, const glm::vec3& d, float t_far) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRay ray;
+    ray.org_x = o.x, ray.org_y = o.y, ray.org_z = o.z;
+    ray.dir_x = d.x, ray.dir_y = d.y, ray.dir_z = d.z;
+    ray.tnear = 0.0f;
+    ray.tfar = t_far;
+    ray.time = 0.0f;
+    ray.mask = 0xffffffffu;
+    ray.id = 0;
+    ray.flags = 0;
+    rtcOccluded1(in.geometry->handle(), &context, &ray);
+    return ray.tfar == -std::numeric_limits<float>::infinity();  // Embree's mark of a hit
+}
+
+// Closest hit of o + t d, t > 0 (one Embree ray).
+RayHit intersect(const Integrator& integrator, const glm::vec3& o, const glm::vec3& d);
+
+// Radiance arriving at o from direction -d (scene space, d unit), the ray's first hit given.
+// `rays` counts the rays traced here (shadow and reflection rays). kMedia: the integrator has
+// media (integrator.media set); radiance<false> is the code path of a scene without volumes.
+template <bool kMedia>
+glm::vec3 radiance(const Integrator& integrator, glm::vec3 o, glm::vec3 d, RayHit hit,
+                   const SampleStream& samples, std::uint64_t& rays);
+
+extern template glm::vec3 radiance<false>(const Integrator&, glm::vec3, glm::vec3, RayHit,
+                                          const SampleStream&, std::uint64_t&);
+extern template glm::vec3 radiance<true>(const Integrator&, glm::vec3, glm::vec3, RayHit,
+                                         const SampleStream&, std::uint64_t&);
+
+}  // namespace lensbake::render

@@ -1,0 +1,143 @@
+#pragma once
+// A scene as the scene file describes it (docs/scene-format.md), validated: plain data, scene
+// space in metres (right-handed, y up), colours linear RGB. Shapes and lights refer to
+// materials and meshes by index. Nothing here knows Embree; embree_scene.h builds from it.
+// Nothing here knows OpenVDB either: a VDB volume holds its grids as render/volume/grid.h's
+// opaque VolumeGrid.
+
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+
+#include "common/camera/camera_config.h"
+#include "render/scene/mesh.h"
+
+namespace lensbake::render {
+
+enum class MaterialKind { diffuse, mirror, glossy, emissive };
+
+// One flat struct for every kind: the integrator reads it per hit without a visit.
+struct Material {
+    std::string name;
+    MaterialKind kind = MaterialKind::diffuse;
+    glm::vec3 albedo{0.0f};    // diffuse reflectance (diffuse; optional base of mirror/glossy)
+    glm::vec3 tint{0.0f};      // specular reflectance (mirror, glossy)
+    float roughness = 0.0f;    // glossy: GGX alpha = roughness^2
+    glm::vec3 radiance{0.0f};  // emissive: W / (m^2 sr), both sides
+    bool specular() const { return kind == MaterialKind::mirror || kind == MaterialKind::glossy; }
+};
+
+struct SphereShape {
+    glm::dvec3 center{0.0};
+    double radius = 1.0;
+    int material = 0;
+};
+
+struct QuadShape {  // the parallelogram corner + a edge_u + b edge_v, a, b in [0, 1]
+    glm::dvec3 corner{0.0};
+    glm::dvec3 edge_u{1.0, 0.0, 0.0};
+    glm::dvec3 edge_v{0.0, 1.0, 0.0};
+    int material = 0;
+};
+
+struct PlaneShape {
+    glm::dvec3 point{0.0};
+    glm::dvec3 normal{0.0, 1.0, 0.0};  // unit
+    int material = 0;
+};
+
+struct MeshShape {
+    int mesh = 0;                     // index into Scene::meshes
+    glm::dmat4 scene_from_mesh{1.0};  // translate * rotate * scale
+    int material = 0;
+};
+
+using Shape = std::variant<SphereShape, QuadShape, PlaneShape, MeshShape>;
+
+struct PointLight {
+    glm::dvec3 position{0.0};
+    glm::vec3 intensity{0.0f};  // W / sr
+};
+
+struct QuadLight {  // one-sided: emits toward cross(edge_u, edge_v)
+    glm::dvec3 corner{0.0};
+    glm::dvec3 edge_u{1.0, 0.0, 0.0};
+    glm::dvec3 edge_v{0.0, 1.0, 0.0};
+    glm::vec3 radiance{0.0f};  // W / (m^2 sr)
+};
+
+struct SphereLight {
+    glm::dvec3 center{0.0};
+    double radius = 1.0;
+    glm::vec3 radiance{0.0f};
+};
+
+struct EnvironmentLight {
+    glm::vec3 radiance{0.0f};  // constant, from every direction
+};
+
+using Light = std::variant<PointLight, QuadLight, SphereLight, EnvironmentLight>;
+
+// --- participating media (docs/scene-format.md, "volumes") --------------------------------------
+
+enum class PhaseKind { isotropic, henyey_greenstein };
+
+// What a medium does at a point of unit density. Extinction is grey (one free-flight distance
+// serves all three channels); the scattered fraction sigma_s / sigma_t is a colour.
+struct MediumOptics {
+    float sigma_t = 0.0f;    // extinction, 1/m (a grid: per unit of its value)
+    glm::vec3 albedo{0.0f};  // sigma_s / sigma_t per channel, in [0, 1]
+    PhaseKind phase = PhaseKind::isotropic;
+    float g = 0.0f;  // Henyey-Greenstein mean cosine, (-1, 1); 0 for isotropic
+};
+
+// Homogeneous fog in an axis-aligned box, or filling the whole scene (camera included).
+struct HomogeneousVolume {
+    MediumOptics optics;
+    bool bounded = false;
+    glm::dvec3 box_min{0.0}, box_max{0.0};  // scene space, when bounded
+};
+
+struct VolumeGrid;  // render/volume/grid.h: a float grid of a .vdb file, with its majorants
+
+enum class VolumeEmission { none, grid, temperature };
+
+// A density grid from an OpenVDB file: sigma_t(x) = optics.sigma_t * density(x); emission adds
+// sigma_a(x) L_e(x), L_e = emission_scale * emission(x) (a grid) or * blackbody(temperature).
+struct VdbVolume {
+    std::string file;  // resolved .vdb path
+    std::string grid;  // the density grid's name
+    MediumOptics optics;
+    glm::dmat4 scene_from_world{1.0};  // the scene's transform of the file's world space
+    std::shared_ptr<const VolumeGrid> density;
+    VolumeEmission emission = VolumeEmission::none;
+    std::string emission_grid;                        // its name (emission or temperature)
+    std::shared_ptr<const VolumeGrid> emission_data;  // null when emission == none
+    glm::vec3 emission_scale{1.0f};  // grid: W/(m^2 sr) per unit; temperature: times blackbody
+    float temperature_scale = 1.0f;  // kelvin per unit of the temperature grid
+};
+
+using Volume = std::variant<HomogeneousVolume, VdbVolume>;
+
+struct RenderSettings {
+    int max_depth = 5;  // specular bounces (mirror / glossy reflection rays) per camera ray
+};
+
+struct Scene {
+    std::string file;  // as given (for messages)
+    std::string name;  // file name without folder and extension
+    camera::CameraConfig camera;
+    camera::FilmConfig film;
+    RenderSettings render;
+    std::vector<Material> materials;
+    std::vector<Shape> shapes;
+    std::vector<Light> lights;
+    std::vector<TriangleMesh> meshes;  // each OBJ file once, however often it is used
+    std::vector<Volume> volumes;       // participating media; empty: none (no volume code runs)
+};
+
+}  // namespace lensbake::render

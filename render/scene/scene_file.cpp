@@ -1,0 +1,520 @@
+#include "render/scene/scene_file.h"
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "render/volume/grid.h"
+
+namespace lensbake::render {
+
+namespace {
+
+using config::JsonFields;
+using json = nlohmann::json;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kFloatMax = std::numeric_limits<float>::max();
+
+glm::vec3 to_float(const glm::dvec3& v) {
+    return glm::vec3(v);
+}
+
+struct Reader {
+    Scene scene;
+    std::string dir;                          // the scene file's folder
+    std::map<std::string, int> mesh_of_file;  // resolved path -> Scene::meshes index
+    std::string error;
+
+    bool set_error(const tl::expected<void, std::string>& r) {
+        if (!r && error.empty()) error = r.error();
+        return r.has_value();
+    }
+
+    void read_materials(JsonFields& top) {
+        const json* block = top.get("materials");
+        if (!block) return;
+        if (!block->is_object()) {
+            top.fail("materials", fmt::format("expected an object of named materials, got {}",
+                                              config::describe_json(*block)));
+            return;
+        }
+        for (const auto& [name, value] : block->items()) {
+            JsonFields f(value, scene.file, fmt::format("materials.{}", name));
+            Material m;
+            m.name = name;
+            const int kind = f.choice("type", {"diffuse", "mirror", "glossy", "emissive"}, -1);
+            if (kind >= 0) m.kind = static_cast<MaterialKind>(kind);
+            switch (m.kind) {
+                case MaterialKind::diffuse:
+                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.8), 1.0));
+                    break;
+                case MaterialKind::mirror:
+                    m.tint = to_float(f.color("tint", glm::dvec3(1.0), 1.0));
+                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.0), 1.0));
+                    break;
+                case MaterialKind::glossy:
+                    m.tint = to_float(f.color("tint", glm::dvec3(1.0), 1.0));
+                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.0), 1.0));
+                    if (const json* r = f.get("roughness")) {
+                        if (r->is_number() && r->get<double>() > 0.0 && r->get<double>() <= 1.0)
+                            m.roughness = r->get<float>();
+                        else
+                            f.fail("roughness", fmt::format("expected a number in (0, 1] (a mirror "
+                                                            "for 0), got {}",
+                                                            config::describe_json(*r)));
+                    } else {
+                        m.roughness = 0.2f;
+                    }
+                    break;
+                case MaterialKind::emissive:
+                    m.radiance = to_float(f.required_color("radiance", kInf));
+                    break;
+            }
+            if (m.specular() && f.ok()) {
+                const glm::vec3 sum = m.albedo + m.tint;
+                if (sum.x > 1.0f || sum.y > 1.0f || sum.z > 1.0f)
+                    f.fail("tint",
+                           "albedo + tint must not exceed 1 in any channel (the surface "
+                           "would reflect more light than it receives)");
+            }
+            if (!set_error(f.finish())) return;
+            scene.materials.push_back(m);
+        }
+    }
+
+    int material(JsonFields& f) {
+        const std::string name = f.required_string("material");
+        if (!f.ok()) return 0;
+        for (size_t i = 0; i < scene.materials.size(); ++i)
+            if (scene.materials[i].name == name) return static_cast<int>(i);
+        std::string names;
+        for (const Material& m : scene.materials) names += (names.empty() ? "" : ", ") + m.name;
+        f.fail("material", fmt::format("unknown material \"{}\" (materials: {})", name,
+                                       names.empty() ? "none defined" : names));
+        return 0;
+    }
+
+    // corner + edges of a parallelogram; the edges must span an area
+    void parallelogram(JsonFields& f, glm::dvec3& corner, glm::dvec3& edge_u, glm::dvec3& edge_v) {
+        corner = f.required_vec3("corner");
+        edge_u = f.required_vec3("edge_u");
+        edge_v = f.required_vec3("edge_v");
+        const double area = glm::length(glm::cross(edge_u, edge_v));
+        if (f.ok() && !(area > 1e-9 * glm::length(edge_u) * glm::length(edge_v) && area > 0.0))
+            f.fail("edge_v", "edge_u and edge_v must not be zero or parallel");
+    }
+
+    glm::dmat4 transform(JsonFields& parent) {
+        JsonFields f = parent.object("transform");
+        if (!f.valid()) return glm::dmat4(1.0);
+        const glm::dvec3 translate = f.vec3("translate", glm::dvec3(0.0));
+        const glm::dvec3 rotate_deg = f.vec3("rotate_deg", glm::dvec3(0.0));
+        glm::dvec3 scale(1.0);
+        if (const json* s = f.get("scale")) {
+            const auto positive = [](const json& v) {
+                return v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() > 0.0;
+            };
+            if (positive(*s))
+                scale = glm::dvec3(s->get<double>());
+            else if (s->is_array() && s->size() == 3 && positive((*s)[0]) && positive((*s)[1]) &&
+                     positive((*s)[2]))
+                scale =
+                    glm::dvec3((*s)[0].get<double>(), (*s)[1].get<double>(), (*s)[2].get<double>());
+            else
+                f.fail("scale",
+                       fmt::format("expected a positive number or 3 positive numbers, got {}",
+                                   s->dump()));
+        }
+        set_error(f.finish());
+        // translate * Rz * Ry * Rx * scale: rotate about x first, then y, then z
+        glm::dmat4 m = glm::translate(glm::dmat4(1.0), translate);
+        m = glm::rotate(m, glm::radians(rotate_deg.z), glm::dvec3(0, 0, 1));
+        m = glm::rotate(m, glm::radians(rotate_deg.y), glm::dvec3(0, 1, 0));
+        m = glm::rotate(m, glm::radians(rotate_deg.x), glm::dvec3(1, 0, 0));
+        return glm::scale(m, scale);
+    }
+
+    int mesh(JsonFields& f) {
+        const std::string path = f.required_file("file", dir);
+        if (!f.ok()) return 0;
+        if (auto it = mesh_of_file.find(path); it != mesh_of_file.end()) return it->second;
+        auto loaded = load_obj(path);
+        if (!loaded) {
+            f.fail("file", loaded.error());
+            return 0;
+        }
+        const int index = static_cast<int>(scene.meshes.size());
+        scene.meshes.push_back(std::move(*loaded));
+        mesh_of_file.emplace(path, index);
+        return index;
+    }
+
+    void read_shapes(JsonFields& top) {
+        const json* block = top.get("shapes");
+        if (!block) return;
+        if (!block->is_array()) {
+            top.fail("shapes", fmt::format("expected an array of shapes, got {}",
+                                           config::describe_json(*block)));
+            return;
+        }
+        for (size_t i = 0; i < block->size() && error.empty(); ++i) {
+            JsonFields f((*block)[i], scene.file, fmt::format("shapes[{}]", i));
+            const int type = f.choice("type", {"sphere", "quad", "plane", "mesh"}, -1);
+            switch (type) {
+                case 0: {
+                    SphereShape s;
+                    s.center = f.required_vec3("center");
+                    s.radius = f.required_positive("radius");
+                    s.material = material(f);
+                    scene.shapes.emplace_back(s);
+                    break;
+                }
+                case 1: {
+                    QuadShape q;
+                    parallelogram(f, q.corner, q.edge_u, q.edge_v);
+                    q.material = material(f);
+                    scene.shapes.emplace_back(q);
+                    break;
+                }
+                case 2: {
+                    PlaneShape p;
+                    p.point = f.vec3("point", p.point);
+                    const glm::dvec3 n = f.vec3("normal", p.normal);
+                    if (f.ok() && !(glm::length(n) > 0.0))
+                        f.fail("normal", "must not be zero");
+                    else if (f.ok())
+                        p.normal = glm::normalize(n);
+                    p.material = material(f);
+                    scene.shapes.emplace_back(p);
+                    break;
+                }
+                case 3: {
+                    MeshShape m;
+                    m.mesh = mesh(f);
+                    m.scene_from_mesh = transform(f);
+                    m.material = material(f);
+                    scene.shapes.emplace_back(m);
+                    break;
+                }
+                default:
+                    break;
+            }
+            set_error(f.finish());
+        }
+    }
+
+    void read_lights(JsonFields& top) {
+        const json* block = top.get("lights");
+        if (!block) return;
+        if (!block->is_array()) {
+            top.fail("lights", fmt::format("expected an array of lights, got {}",
+                                           config::describe_json(*block)));
+            return;
+        }
+        bool environment = false;
+        for (size_t i = 0; i < block->size() && error.empty(); ++i) {
+            JsonFields f((*block)[i], scene.file, fmt::format("lights[{}]", i));
+            const int type = f.choice("type", {"point", "quad", "sphere", "environment"}, -1);
+            switch (type) {
+                case 0: {
+                    PointLight l;
+                    l.position = f.required_vec3("position");
+                    l.intensity = to_float(f.required_color("intensity", kInf));
+                    scene.lights.emplace_back(l);
+                    break;
+                }
+                case 1: {
+                    QuadLight l;
+                    parallelogram(f, l.corner, l.edge_u, l.edge_v);
+                    l.radiance = to_float(f.required_color("radiance", kInf));
+                    scene.lights.emplace_back(l);
+                    break;
+                }
+                case 2: {
+                    SphereLight l;
+                    l.center = f.required_vec3("center");
+                    l.radius = f.required_positive("radius");
+                    l.radiance = to_float(f.required_color("radiance", kInf));
+                    scene.lights.emplace_back(l);
+                    break;
+                }
+                case 3: {
+                    EnvironmentLight l;
+                    l.radiance = to_float(f.required_color("radiance", kInf));
+                    if (environment && f.ok())
+                        f.fail("type", "only one environment light is allowed");
+                    environment = true;
+                    scene.lights.emplace_back(l);
+                    break;
+                }
+                default:
+                    break;
+            }
+            set_error(f.finish());
+        }
+    }
+
+    // --- volumes (docs/scene-format.md, "volumes") ---------------------------------------------
+
+    // A coefficient in 1/m: finite (as a float) and >= 0.
+    float coefficient(JsonFields& f, std::string_view key, double fallback) {
+        const json* v = f.get(key);
+        if (!v) return static_cast<float>(fallback);
+        if (!v->is_number() || !(v->get<double>() >= 0.0) ||
+            !(v->get<double>() <= std::numeric_limits<float>::max())) {
+            f.fail(key, fmt::format("expected a finite number >= 0 (1/m), got {}",
+                                    config::describe_json(*v)));
+            return static_cast<float>(fallback);
+        }
+        return v->get<float>();
+    }
+
+    // sigma_a + sigma_s, or albedo + `extinction_key` (sigma_t, or a grid's density_scale); the
+    // phase function.
+    MediumOptics medium_optics(JsonFields& f, std::string_view extinction_key) {
+        MediumOptics o;
+        const bool coefficients = f.has("sigma_a") || f.has("sigma_s");
+        const bool albedo_form = f.has("albedo") || f.has(extinction_key);
+        if (coefficients && albedo_form) {
+            f.fail(f.has("albedo") ? "albedo" : extinction_key,
+                   fmt::format("give sigma_a and sigma_s, or albedo and {}, not both",
+                               extinction_key));
+        } else if (coefficients) {
+            const float sigma_a = coefficient(f, "sigma_a", 0.0);
+            const float sigma_s = coefficient(f, "sigma_s", 0.0);
+            o.sigma_t = sigma_a + sigma_s;
+            if (f.ok() && !std::isfinite(o.sigma_t))
+                f.fail("sigma_s", "sigma_a + sigma_s overflows a float");
+            o.albedo = glm::vec3(o.sigma_t > 0.0f ? sigma_s / o.sigma_t : 0.0f);
+        } else if (albedo_form) {
+            o.albedo = to_float(f.color("albedo", glm::dvec3(1.0), 1.0));
+            if (!f.has(extinction_key))
+                f.fail(extinction_key,
+                       fmt::format("missing (albedo needs {}, in 1/m)", extinction_key));
+            o.sigma_t = coefficient(f, extinction_key, 0.0);
+        } else {
+            f.fail("sigma_s", fmt::format("missing (a volume needs sigma_a and sigma_s, or "
+                                          "albedo and {}, in 1/m)",
+                                          extinction_key));
+        }
+        const int phase = f.choice("phase", {"isotropic", "henyey_greenstein"}, 0);
+        if (phase >= 0) o.phase = static_cast<PhaseKind>(phase);
+        if (const json* g = f.get("g")) {
+            if (o.phase != PhaseKind::henyey_greenstein)
+                f.fail("g", "only the henyey_greenstein phase function takes g");
+            else if (g->is_number() && g->get<double>() > -1.0 && g->get<double>() < 1.0)
+                o.g = g->get<float>();
+            else
+                f.fail("g", fmt::format("expected a number in (-1, 1), got {}",
+                                        config::describe_json(*g)));
+        }
+        return o;
+    }
+
+    // The box around the camera, its look_at point, the shapes (planes excepted: they have no
+    // bounds) and the lights: a volume must meet it.
+    void scene_bounds(glm::dvec3& lo, glm::dvec3& hi) const {
+        lo = glm::min(scene.camera.position_m, scene.camera.look_at_m);
+        hi = glm::max(scene.camera.position_m, scene.camera.look_at_m);
+        const auto add = [&](const glm::dvec3& p) {
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        };
+        const auto add_parallelogram = [&](const glm::dvec3& c, const glm::dvec3& u,
+                                           const glm::dvec3& v) {
+            add(c), add(c + u), add(c + v), add(c + u + v);
+        };
+        for (const Shape& shape : scene.shapes) {
+            if (const auto* s = std::get_if<SphereShape>(&shape)) {
+                add(s->center - s->radius), add(s->center + s->radius);
+            } else if (const auto* q = std::get_if<QuadShape>(&shape)) {
+                add_parallelogram(q->corner, q->edge_u, q->edge_v);
+            } else if (const auto* m = std::get_if<MeshShape>(&shape)) {
+                glm::vec3 mesh_lo(std::numeric_limits<float>::max()), mesh_hi(-mesh_lo);
+                for (const glm::vec3& p : scene.meshes[m->mesh].positions)
+                    mesh_lo = glm::min(mesh_lo, p), mesh_hi = glm::max(mesh_hi, p);
+                if (mesh_lo.x > mesh_hi.x) continue;
+                for (int corner = 0; corner < 8; ++corner) {
+                    const glm::dvec3 p(corner & 1 ? mesh_hi.x : mesh_lo.x,
+                                       corner & 2 ? mesh_hi.y : mesh_lo.y,
+                                       corner & 4 ? mesh_hi.z : mesh_lo.z);
+                    add(glm::dvec3(m->scene_from_mesh * glm::dvec4(p, 1.0)));
+                }
+            }
+        }
+        for (const Light& light : scene.lights) {
+            if (const auto* p = std::get_if<PointLight>(&light)) {
+                add(p->position);
+            } else if (const auto* q = std::get_if<QuadLight>(&light)) {
+                add_parallelogram(q->corner, q->edge_u, q->edge_v);
+            } else if (const auto* s = std::get_if<SphereLight>(&light)) {
+                add(s->center - s->radius), add(s->center + s->radius);
+            }
+        }
+    }
+
+    // A volume's box must meet the scene's (a transform or unit mistake otherwise).
+    void check_meets_scene(JsonFields& f, std::string_view key, std::string_view what,
+                           const glm::dvec3& lo, const glm::dvec3& hi) {
+        if (!f.ok()) return;
+        glm::dvec3 scene_lo, scene_hi;
+        scene_bounds(scene_lo, scene_hi);
+        if (glm::all(glm::lessThanEqual(lo, scene_hi)) &&
+            glm::all(glm::lessThanEqual(scene_lo, hi)))
+            return;  // the boxes overlap
+        f.fail(key, fmt::format("{} spans [{:g}, {:g}, {:g}] .. [{:g}, {:g}, {:g}] m, which does "
+                                "not meet the scene ([{:g}, {:g}, {:g}] .. [{:g}, {:g}, {:g}] m: "
+                                "the camera, its look_at point, the shapes but planes, the "
+                                "lights); check its transform and units",
+                                what, lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, scene_lo.x, scene_lo.y,
+                                scene_lo.z, scene_hi.x, scene_hi.y, scene_hi.z));
+    }
+
+    // A float grid of a VDB file, problems reported at `file_key` or `grid_key`.
+    std::shared_ptr<const VolumeGrid> vdb_grid(JsonFields& f, const std::string& path,
+                                               std::string_view grid_key, const std::string& name) {
+        if (!f.ok()) return nullptr;
+        auto grid = read_volume_grid(path, name);
+        if (!grid) {
+            f.fail(grid.error().key == VdbProblem::file ? "file" : grid_key, grid.error().message);
+            return nullptr;
+        }
+        return *grid;
+    }
+
+    void read_vdb(JsonFields& f, VdbVolume& v) {
+        v.file = f.required_file("file", dir);
+        v.grid = f.string("grid", "density");
+        v.optics = medium_optics(f, "density_scale");
+        v.scene_from_world = transform(f);
+        const bool emission = f.has("emission_grid"), temperature = f.has("temperature_grid");
+        if (emission && temperature)
+            f.fail("temperature_grid", "give emission_grid or temperature_grid, not both");
+        if (emission) v.emission = VolumeEmission::grid;
+        if (temperature) v.emission = VolumeEmission::temperature;
+        v.emission_grid =
+            temperature ? f.string("temperature_grid", "") : f.string("emission_grid", "");
+        if (f.has("emission") && v.emission == VolumeEmission::none)
+            f.fail("emission", "emission scales an emission_grid or temperature_grid; give one");
+        v.emission_scale = to_float(f.color("emission", glm::dvec3(1.0), kFloatMax));
+        if (f.has("temperature_scale") && v.emission != VolumeEmission::temperature)
+            f.fail("temperature_scale", "temperature_scale needs a temperature_grid");
+        v.temperature_scale = static_cast<float>(f.positive("temperature_scale", 1.0));
+
+        v.density = vdb_grid(f, v.file, "grid", v.grid);
+        if (v.density && !std::isfinite(v.optics.sigma_t * v.density->max_value))
+            f.fail(
+                f.has("sigma_s") ? "sigma_s" : "density_scale",
+                fmt::format("the extinction at the grid's largest value ({:g}) overflows a float",
+                            v.density->max_value));
+        if (v.emission != VolumeEmission::none)
+            v.emission_data = vdb_grid(
+                f, v.file, temperature ? "temperature_grid" : "emission_grid", v.emission_grid);
+        if (!v.density) return;
+        // the box of the non-zero interpolated values, in scene space
+        const glm::dmat4 scene_from_index = v.scene_from_world * v.density->world_from_index;
+        glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-lo);
+        for (int corner = 0; corner < 8; ++corner) {
+            const glm::dvec3 p(
+                corner & 1 ? v.density->index_max.x + 1 : v.density->index_min.x - 1,
+                corner & 2 ? v.density->index_max.y + 1 : v.density->index_min.y - 1,
+                corner & 4 ? v.density->index_max.z + 1 : v.density->index_min.z - 1);
+            const glm::dvec3 q(scene_from_index * glm::dvec4(p, 1.0));
+            lo = glm::min(lo, q);
+            hi = glm::max(hi, q);
+        }
+        check_meets_scene(f, "grid", fmt::format("grid \"{}\"", v.grid), lo, hi);
+    }
+
+    void read_volumes(JsonFields& top) {
+        const json* block = top.get("volumes");
+        if (!block) return;
+        if (!block->is_array()) {
+            top.fail("volumes", fmt::format("expected an array of volumes, got {}",
+                                            config::describe_json(*block)));
+            return;
+        }
+        for (size_t i = 0; i < block->size() && error.empty(); ++i) {
+            JsonFields f((*block)[i], scene.file, fmt::format("volumes[{}]", i));
+            const int type = f.choice("type", {"homogeneous", "vdb"}, -1);
+            if (type == 0) {
+                HomogeneousVolume h;
+                h.optics = medium_optics(f, "sigma_t");
+                JsonFields box = f.object("box");
+                if (box.valid()) {
+                    h.bounded = true;
+                    h.box_min = box.required_vec3("min");
+                    h.box_max = box.required_vec3("max");
+                    if (box.ok() && !glm::all(glm::lessThan(h.box_min, h.box_max)))
+                        box.fail("max", "must exceed min in x, y and z");
+                    set_error(box.finish());
+                    if (error.empty()) check_meets_scene(f, "box", "the box", h.box_min, h.box_max);
+                }
+                scene.volumes.emplace_back(h);
+            } else if (type == 1) {
+                VdbVolume v;
+                read_vdb(f, v);
+                scene.volumes.emplace_back(std::move(v));
+            }
+            set_error(f.finish());
+        }
+    }
+};
+
+// The scene of a parsed file.
+tl::expected<Scene, std::string> read_scene(const json& root, const std::string& file) {
+    Reader r;
+    r.scene.file = file;
+    r.scene.name = std::filesystem::path(file).stem().string();
+    r.dir = config::scene_folder(file);
+
+    // Unknown top-level keys first: a misspelt block name would otherwise go unnoticed.
+    JsonFields top(root, file, "");
+    for (const char* key :
+         {"description", "camera", "film", "render", "materials", "shapes", "lights", "volumes"})
+        top.get(key);
+    if (auto known = top.finish(); !known) return tl::unexpected(known.error());
+    top.string("description", "");
+
+    auto camera_film = camera::read_camera_film(root, file);
+    if (!camera_film) return tl::unexpected(camera_film.error());
+    r.scene.camera = camera_film->camera;
+    r.scene.film = camera_film->film;
+    JsonFields render_fields = top.object("render");
+    r.scene.render.max_depth = render_fields.integer("max_depth", r.scene.render.max_depth, 0, 64);
+    if (!r.set_error(render_fields.finish())) return tl::unexpected(r.error);
+    if (!r.set_error(top.finish())) return tl::unexpected(r.error);
+
+    r.read_materials(top);
+    if (!r.error.empty()) return tl::unexpected(r.error);
+    r.read_shapes(top);
+    if (!r.error.empty()) return tl::unexpected(r.error);
+    r.read_lights(top);
+    if (!r.error.empty()) return tl::unexpected(r.error);
+    r.read_volumes(top);  // after the shapes and lights: a volume must meet them
+    if (!r.error.empty()) return tl::unexpected(r.error);
+    if (!r.set_error(top.finish())) return tl::unexpected(r.error);
+    return std::move(r.scene);
+}
+
+}  // namespace
+
+tl::expected<Scene, std::string> parse_scene(std::string_view text, const std::string& file) {
+    auto parsed = config::parse_json(text, file);
+    if (!parsed) return tl::unexpected(parsed.error());
+    return read_scene(*parsed, file);
+}
+
+tl::expected<Scene, std::string> load_scene(const std::string& path) {
+    auto parsed = config::load_json(path);
+    if (!parsed) return tl::unexpected(parsed.error());
+    return read_scene(*parsed, path);
+}
+
+}  // namespace lensbake::render

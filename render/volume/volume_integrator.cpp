@@ -1,0 +1,159 @@
+#include "render/volume/volume_integrator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <glm/geometric.hpp>
+
+#include "render/volume/phase_function.h"
+
+namespace lensbake::render {
+
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+// The visibility of target from a point p in a medium, times the media's transmittance along
+// the way (0 when occluded). The segment stops a light-side offset short of the target.
+inline float visible_transmittance(const Integrator& in, const glm::vec3& p,
+                                   const glm::vec3& target, const SampleStream& samples, int bounce,
+                                   std::size_t light, std::uint64_t& rays) {
+    const glm::vec3 v = target - p;
+    const float length = std::sqrt(glm::dot(v, v));
+    const float t_far = length - ray_offset(target);
+    if (!(t_far > 0.0f)) return 1.0f;
+    const glm::vec3 d = v / length;
+    ++rays;
+    if (occluded(in, p, d, t_far)) return 0.0f;
+    return transmittance(*in.media, p, d, t_far, samples, shadow_stream(in, bounce, light));
+}
+
+// Single scattering at p in a medium of the given optics, seen along d: sum over the lights of
+// (one sample each) phase * L * transmittance / pdf, so that the scattered radiance is
+// albedo times it.
+glm::vec3 scattered_direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3& d,
+                                 const MediumOptics& optics, const SampleStream& samples,
+                                 std::uint32_t dim, int bounce, std::uint64_t& rays) {
+    glm::vec3 sum(0.0f);
+    for (size_t i = 0; i < in.lights.size(); ++i) {
+        const LightData& light = in.lights[i];
+        const std::uint32_t dl = dim + 2 + 2 * static_cast<std::uint32_t>(i);
+        switch (light.kind) {
+            case LightKind::point: {
+                const glm::vec3 v = light.position - p;
+                const float dist2 = glm::dot(v, v);
+                const glm::vec3 wi = v / std::sqrt(dist2);
+                const float tr =
+                    visible_transmittance(in, p, light.position, samples, bounce, i, rays);
+                if (tr == 0.0f) break;
+                // L = I / r^2, times the phase function
+                sum += light.emission *
+                       (tr * phase_value(optics.phase, optics.g, glm::dot(wi, d)) / dist2);
+                break;
+            }
+            case LightKind::quad: {
+                if (glm::dot(light.normal, p - light.position) <= 0.0f) break;  // behind it
+                const glm::vec3 q = light.position - p + samples.uniform(dl) * light.edge_u +
+                                    samples.uniform(dl + 1) * light.edge_v;
+                const float dist2 = glm::dot(q, q);
+                const glm::vec3 wi = q / std::sqrt(dist2);
+                const float cos_l = -glm::dot(light.normal, wi);
+                if (cos_l <= 0.0f) break;
+                const float tr = visible_transmittance(in, p, p + q, samples, bounce, i, rays);
+                if (tr == 0.0f) break;
+                // area sampling: L cos_l / r^2 / (1 / A)
+                sum += light.emission * (tr * phase_value(optics.phase, optics.g, glm::dot(wi, d)) *
+                                         cos_l * light.area_m2 / dist2);
+                break;
+            }
+            case LightKind::sphere: {
+                const glm::vec3 dc = light.position - p;
+                const float dist2 = glm::dot(dc, dc);
+                const float r2 = light.radius_m * light.radius_m;
+                if (dist2 <= r2) break;  // inside the light
+                // uniform in the cone the sphere subtends: pdf = 1 / (2 pi (1 - cos_max))
+                const float dist = std::sqrt(dist2);
+                const glm::vec3 w = dc / dist;
+                const float sin2_max = r2 / dist2;
+                const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
+                const float one_minus_cos_max = sin2_max / (1.0f + cos_max);
+                const float cos_t = 1.0f - samples.uniform(dl) * one_minus_cos_max;
+                const float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
+                const float phi = 2.0f * kPi * samples.uniform(dl + 1);
+                const float sign = std::copysign(1.0f, w.z);
+                const float a = -1.0f / (sign + w.z);
+                const float b = w.x * w.y * a;
+                const glm::vec3 t(1.0f + sign * w.x * w.x * a, sign * b, -sign * w.x);
+                const glm::vec3 s(b, sign + w.y * w.y * a, -w.y);
+                const glm::vec3 wi =
+                    (std::cos(phi) * sin_t) * t + (std::sin(phi) * sin_t) * s + cos_t * w;
+                const float along = glm::dot(dc, wi);
+                const float off2 = std::max(0.0f, dist2 - along * along);
+                const float t_hit = along - std::sqrt(std::max(0.0f, r2 - off2));
+                const float tr =
+                    visible_transmittance(in, p, p + wi * t_hit, samples, bounce, i, rays);
+                if (tr == 0.0f) break;
+                sum += light.emission * (tr * phase_value(optics.phase, optics.g, glm::dot(wi, d)) *
+                                         2.0f * kPi * one_minus_cos_max);
+                break;
+            }
+            case LightKind::environment: {
+                // a direction from the phase function: L p / p = L
+                const glm::vec3 wi = sample_phase_direction(
+                    optics.phase, optics.g, d, samples.uniform(dl), samples.uniform(dl + 1));
+                ++rays;
+                if (occluded(in, p, wi, kInfinity)) break;
+                sum += light.emission * transmittance(*in.media, p, wi, kInfinity, samples,
+                                                      shadow_stream(in, bounce, i));
+                break;
+            }
+        }
+    }
+    return sum;
+}
+
+}  // namespace
+
+bool medium_interaction(const Integrator& in, const glm::vec3& o, const glm::vec3& d,
+                        const RayHit& hit, const SampleStream& samples, int bounce,
+                        std::uint64_t& rays, glm::vec3& radiance) {
+    const float t_max = hit.geom_id == RTC_INVALID_GEOMETRY_ID ? kInfinity : hit.t;
+    const MediumCollision c =
+        sample_collision(*in.media, o, d, t_max, samples, segment_stream(in, bounce));
+    if (c.absorbed) {
+        radiance = glm::vec3(0.0f);
+        return true;
+    }
+    if (c.medium < 0) return false;
+    const glm::vec3 p = o + c.t * d;
+    const MediumOptics& optics = in.media->optics(c.medium);
+    const std::uint32_t dim =
+        sampling::dim::first_integrator + static_cast<std::uint32_t>(bounce) * in.stride;
+    radiance = collision_emission(*in.media, c.medium, p);
+    if (optics.albedo != glm::vec3(0.0f))
+        radiance +=
+            optics.albedo * scattered_direct_light(in, p, d, optics, samples, dim, bounce, rays);
+    return true;
+}
+
+float shadow_transmittance(const Integrator& in, const glm::vec3& origin, const glm::vec3& target,
+                           const SampleStream& samples, int bounce, std::size_t light) {
+    const glm::vec3 v = target - origin;
+    const float length = std::sqrt(glm::dot(v, v));
+    const float t_far = length - ray_offset(target);
+    if (!(t_far > 0.0f)) return 1.0f;
+    return transmittance(*in.media, origin, v / length, t_far, samples,
+                         shadow_stream(in, bounce, light));
+}
+
+float shadow_transmittance_to_infinity(const Integrator& in, const glm::vec3& origin,
+                                       const glm::vec3& d, const SampleStream& samples, int bounce,
+                                       std::size_t light) {
+    return transmittance(*in.media, origin, d, kInfinity, samples,
+                         shadow_stream(in, bounce, light));
+}
+
+}  // namespace lensbake::render
