@@ -52,9 +52,9 @@ file(GLOB LENSBAKE_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/common/*
 add_library(lensbake_common STATIC ${LENSBAKE_COMMON_SOURCES})
 target_include_directories(lensbake_common PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_options(lensbake_common PUBLIC ${LENSBAKE_FLAGS})
-target_link_libraries(lensbake_common PUBLIC glm::glm fmt::fmt tl::expected nlohmann_json::nlohmann_json TBB::tbb PNG::PNG PRIVATE OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH
-                      CLI11::CLI11)  # camera_options.cpp
-target_compile_definitions(lensbake_common PUBLIC LENSBAKE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(lensbake_common PUBLIC glm::glm fmt::fmt tl::expected nlohmann_json::nlohmann_json TBB::tbb PNG::PNG CLI11::CLI11 PRIVATE OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH)
+target_compile_definitions(lensbake_common PUBLIC LENSBAKE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                           LENSBAKE_VERSION="${PROJECT_VERSION}")
 
 # --- executables ---------------------------------------------------------------------------
 file(GLOB BAKE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bake/*.cpp)

@@ -51,8 +51,11 @@
 #include "common/cache/key.h"
 #include "common/cache/writer.h"
 #include "common/camera/camera_config.h"
+#include "common/camera/camera_options.h"
 #include "common/camera/live_lens.h"
 #include "common/camera/radial_plan.h"
+#include "common/config/cli.h"
+#include "common/config/search_path.h"
 
 namespace lensbake::bake {
 
@@ -60,17 +63,12 @@ namespace {
 
 struct CacheArgs {
     std::string scene_path;
-    std::string lens_path;
-    std::optional<int> width, height, spp;
-    std::optional<double> focus_m;
-    std::optional<double> aperture_mm;
-    std::optional<double> fstop;
-    std::string sensor;  // "WxH"
-    optics::ApertureOverrides aperture;
-    bool spectral = false;
-    std::optional<std::uint64_t> seed;
+    camera::CameraOverrides camera;
+    camera::FilmOverrides film;
     std::string layout = "pixel";
     std::string out_path;
+    std::string lens_path_folders;
+    std::string cache_dir;
     int level = cache::kDefaultZstdLevel;
     bool no_shuffle = false;
     int threads = 0;
@@ -82,61 +80,38 @@ struct Camera {
     std::uint64_t seed = 0;
 };
 
-tl::expected<Camera, std::string> camera_from_scene(const std::string& file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) return tl::unexpected(fmt::format("{}: cannot open the scene file", file));
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    auto parsed = config::parse_json(text, file);
-    if (!parsed) return tl::unexpected(parsed.error());
-    std::string dir = std::filesystem::path(file).parent_path().string();
-    if (dir.empty()) dir = ".";
-    config::JsonFields top(*parsed, file, "");
-    if (!top.valid()) return tl::unexpected(top.finish().error());
-    if (!top.has("camera")) return tl::unexpected(fmt::format("{}: camera: missing", file));
-    config::JsonFields camera_fields = top.object("camera");
-    const camera::CameraConfig config = camera::read_camera_config(camera_fields, dir);
-    if (auto ok = camera_fields.finish(); !ok) return tl::unexpected(ok.error());
-    config::JsonFields film_fields = top.object("film");
-    const camera::FilmConfig film = camera::read_film_config(film_fields);
-    if (auto ok = film_fields.finish(); !ok) return tl::unexpected(ok.error());
-    if (auto ok = camera::check_camera_film(config, film, file); !ok)
-        return tl::unexpected(ok.error());
-    if (config.type != camera::CameraType::realistic)
+// The camera to bake: a scene's camera and film blocks, or the lens options alone, then the
+// command line's overrides (camera_overrides.h), exactly as `render` applies them, so that
+// `render SCENE [overrides] --cache auto` finds what `bake cache --scene SCENE [overrides]` bakes.
+tl::expected<Camera, std::string> camera_to_bake(const CacheArgs& a) {
+    camera::CameraConfig cam;
+    camera::FilmConfig film;
+    std::string file = "the command line";
+    if (!a.scene_path.empty()) {
+        auto loaded = camera::load_camera_film(a.scene_path);
+        if (!loaded) return tl::unexpected(loaded.error());
+        cam = loaded->camera;
+        film = loaded->film;
+        file = a.scene_path;
+    } else {
+        if (a.camera.lens.empty() || !a.film.width || !a.film.height || !a.film.spp)
+            return tl::unexpected(
+                std::string("give --scene SCENE.json, or --lens, --width, --height and --spp"));
+        cam.type = camera::CameraType::realistic;
+        // the film's size first, so that the default sensor (36 mm wide) takes its aspect
+        film.width = *a.film.width;
+        film.height = *a.film.height;
+        camera::sensor_follows_film(cam, film);
+    }
+    auto notes = camera::apply_overrides(cam, film, a.camera, a.film, file);
+    if (!notes) return tl::unexpected(notes.error());
+    for (const std::string& note : *notes) fmt::print(stderr, "bake cache: {}\n", note);
+    if (cam.type != camera::CameraType::realistic)
         return tl::unexpected(
             fmt::format("{}: camera.type: a {} camera has no lens to cache (only "
                         "realistic cameras trace a lens)",
-                        file, camera::to_string(config.type)));
-    return Camera{camera::lens_setup(config, film), film.spp, film.seed};
-}
-
-tl::expected<Camera, std::string> camera_from_args(const CacheArgs& a) {
-    if (a.lens_path.empty() || !a.width || !a.height || !a.spp)
-        return tl::unexpected(
-            std::string("give --scene SCENE.json, or --lens, --width, --height and --spp"));
-    Camera c;
-    c.setup.lens_path = a.lens_path;
-    c.setup.width = *a.width;
-    c.setup.height = *a.height;
-    c.spp = *a.spp;
-    if (a.focus_m) c.setup.focus_m = *a.focus_m;
-    c.setup.aperture_mm = a.aperture_mm;
-    c.setup.fstop = a.fstop;
-    c.setup.aperture = a.aperture;
-    if (c.setup.aperture.rotation_deg && !std::isfinite(*c.setup.aperture.rotation_deg))
-        return tl::unexpected(std::string("--aperture-rotation: expected a finite number"));
-    if (!a.sensor.empty()) {
-        double w = 0.0, h = 0.0;
-        char x = 0, extra = 0;
-        if (std::sscanf(a.sensor.c_str(), "%lf%c%lf%c", &w, &x, &h, &extra) != 3 ||
-            (x != 'x' && x != 'X') || !(w > 0.0) || !(h > 0.0))
-            return tl::unexpected(
-                fmt::format("--sensor: expected WIDTHxHEIGHT in mm (36x24), got "
-                            "\"{}\"",
-                            a.sensor));
-        c.setup.sensor_width_mm = w;
-        c.setup.sensor_height_mm = h;
-    }
-    return c;
+                        file, camera::to_string(cam.type)));
+    return Camera{camera::lens_setup(cam, film), film.spp, film.seed};
 }
 
 std::string human_bytes(double bytes) {
@@ -151,20 +126,14 @@ int run_cache(const CacheArgs& args) {
     if (args.threads > 0)
         threads.emplace(tbb::global_control::max_allowed_parallelism,
                         static_cast<std::size_t>(args.threads));
-    const auto layout = camera::sample_plan_from_string(args.layout);
-    if (!layout) {
-        fmt::print(stderr, "bake cache: --layout: expected pixel or radial, got \"{}\"\n",
-                   args.layout);
-        return 1;
-    }
-    auto cam =
-        args.scene_path.empty() ? camera_from_args(args) : camera_from_scene(args.scene_path);
+    if (!args.lens_path_folders.empty()) config::set_lens_path_option(args.lens_path_folders);
+    if (!args.cache_dir.empty()) config::set_cache_dir_option(args.cache_dir);
+    const auto layout = config::from_name(camera::kSamplePlanNames, args.layout);
+    auto cam = camera_to_bake(args);
     if (!cam) {
         fmt::print(stderr, "bake cache: {}\n", cam.error());
         return 1;
     }
-    if (args.seed) cam->seed = *args.seed;
-    if (args.spectral) cam->setup.spectral = true;
 
     const auto t0 = std::chrono::steady_clock::now();
     auto lens = camera::make_live_lens(cam->setup);
@@ -218,6 +187,10 @@ int run_cache(const CacheArgs& args) {
         return 1;
     }
 
+    // the threads TBB ran the bake on: the arena's, at most the global limit (--threads)
+    const std::size_t threads_used = std::min<std::size_t>(
+        static_cast<std::size_t>(tbb::this_task_arena::max_concurrency()),
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
     const cache::CacheHeader& h = baked->header;
     std::string layout_text;
     switch (*layout) {
@@ -252,7 +225,7 @@ int run_cache(const CacheArgs& args) {
                static_cast<double>(baked->raw_bytes) / static_cast<double>(baked->file_bytes),
                h.codec_level, cache::to_string(h.filter));
     fmt::print("  bake time        {:.3f} s ({} threads; lens set-up {:.3f} s before it)\n",
-               baked->seconds, tbb::this_task_arena::max_concurrency(), setup_s);
+               baked->seconds, threads_used, setup_s);
     return 0;
 }
 
@@ -262,43 +235,19 @@ void add_cache_command(CLI::App& app, int& exit_code) {
     auto args = std::make_shared<CacheArgs>();
     CLI::App* cmd = app.add_subcommand(
         "cache", "Bake a lens cache: trace a camera's lens rays once, store them compressed");
-    CLI::Option* scene =
-        cmd->add_option("--scene", args->scene_path, "Scene file: its camera and film blocks");
-    CLI::Option* lens = cmd->add_option("--lens", args->lens_path, "Lens file (.lens or .dat)");
-    CLI::Option* width =
-        cmd->add_option("--width", args->width, "Image width, px")->check(CLI::Range(1, 16384));
-    CLI::Option* height =
-        cmd->add_option("--height", args->height, "Image height, px")->check(CLI::Range(1, 16384));
-    CLI::Option* spp =
-        cmd->add_option("--spp", args->spp, "Samples per pixel")->check(CLI::Range(1, 1000000));
-    CLI::Option* focus =
-        cmd->add_option("--focus", args->focus_m, "Focus distance from the sensor plane, m");
-    CLI::Option* aperture =
-        cmd->add_option("--aperture-mm", args->aperture_mm, "Diaphragm diameter, mm");
-    CLI::Option* fstop = cmd->add_option("--fstop", args->fstop, "f-number");
-    CLI::Option* sensor = cmd->add_option("--sensor", args->sensor, "Sensor size WxH, mm (36x24)");
-    aperture->excludes(fstop);
-    CLI::Option* blades = cmd->add_option("--blades", args->aperture.blades,
-                                          "Diaphragm blades: a polygonal stop (3-64)")
-                              ->check(CLI::Range(3, 64));
-    CLI::Option* rotation = cmd->add_option("--aperture-rotation", args->aperture.rotation_deg,
-                                            "Rotation of the blades or the mask, degrees");
-    CLI::Option* roundness =
-        cmd->add_option("--aperture-roundness", args->aperture.roundness,
-                        "Blade curvature: 0 straight, 1 the circle")
-            ->check(CLI::Range(0.0, 1.0));
-    CLI::Option* mask = cmd->add_option("--aperture-mask", args->aperture.mask_path,
-                                        "PNG mask of the stop, grey = transmission");
-    mask->excludes(blades);
-    for (CLI::Option* o : {lens, width, height, spp, focus, aperture, fstop, sensor, blades,
-                           rotation, roundness, mask})
-        scene->excludes(o);
-    cmd->add_flag("--spectral", args->spectral,
-                  "Each ray at its own wavelength (a lens with dispersion; docs/spectral.md)");
-    cmd->add_option("--seed", args->seed, "Seed (default: the scene's, or 0)");
-    cmd->add_option("--layout", args->layout, "Sample plan: pixel or radial (default pixel)");
-    cmd->add_option("--out", args->out_path,
-                    "Output file (default caches/<lens>-<layout>-<key>.lbc)");
+    cmd->add_option("--scene", args->scene_path,
+                    "Scene file: its camera and film blocks (the options below override them)");
+    camera::add_film_options(*cmd, args->film, camera::kOptionsFilm);
+    camera::add_camera_options(*cmd, args->camera, camera::kOptionsLensSetup);
+    cmd->add_option("--lens-path", args->lens_path_folders,
+                    "Folders to look for lens and mask files in, colon-separated");
+    cmd->add_option("--layout", args->layout, "Sample plan: pixel or radial")
+        ->check(CLI::IsMember(config::names(camera::kSamplePlanNames)))
+        ->capture_default_str();
+    cmd->add_option("-o,--out", args->out_path,
+                    "Output file (default <cache folder>/<lens>-<layout>-<key>.lbc)");
+    cmd->add_option("--cache-dir", args->cache_dir,
+                    "Cache folder (default: LENSBAKE_CACHE_DIR, else caches/)");
     cmd->add_option("--level", args->level, "zstd level (default 3)")->check(CLI::Range(1, 19));
     cmd->add_flag("--no-shuffle", args->no_shuffle, "Do not byte-shuffle records before zstd");
     cmd->add_option("--threads", args->threads, "Threads (default: every core)")

@@ -38,7 +38,7 @@ int run_info(const InfoArgs& args) {
     };
     fmt::print("{}\n", r.path());
     row("format version", fmt::format("{}", h.format_version));
-    row("layout", camera::to_string(k.layout));
+    row("layout", std::string(camera::to_string(k.layout)));
     row("key hash", fmt::format("{:016x}", h.key_hash));
     row("lens", fmt::format("{} (content xxh64 {:016x})", k.lens_name, k.lens_content_hash));
     row("sensor", fmt::format("{} x {} mm", k.sensor_width_mm, k.sensor_height_mm));

@@ -17,8 +17,8 @@
 // | --json        |      | print one JSON object (keys: see inspect_json) instead of a table|
 #include <cmath>
 #include <exception>
-#include <numbers>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <string>
 
@@ -27,6 +27,7 @@
 #include <tl/expected.hpp>
 
 #include "bake/commands.h"
+#include "common/camera/camera_options.h"
 #include "common/optics/aperture_shape.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
@@ -36,6 +37,8 @@ namespace lensbake::bake {
 namespace {
 
 struct InspectArgs {
+    camera::CameraOverrides overrides;  // the command line's
+    // what inspect() reads, from the overrides (apply)
     std::string lens_path;
     std::optional<double> focus_m;
     std::optional<double> aperture_mm;
@@ -53,6 +56,23 @@ struct Inspection {
     optics::ApertureShape stop;  // the stop's shape at that diameter
     double open_area_fraction = 1.0;
 };
+
+// The command line's options through the one override path (camera_overrides.h): the lens
+// found on the search path, the aperture options' exclusions and checks as everywhere.
+tl::expected<void, std::string> apply(InspectArgs& args) {
+    camera::CameraConfig cam;
+    cam.type = camera::CameraType::realistic;
+    camera::FilmConfig film;
+    camera::sensor_follows_film(cam, film);
+    auto applied = camera::apply_overrides(cam, film, args.overrides, {}, "the command line");
+    if (!applied) return tl::unexpected(applied.error());
+    args.lens_path = cam.lens_path;
+    args.focus_m = args.overrides.focus_m;
+    args.aperture_mm = cam.aperture_mm;
+    args.fstop = cam.fstop;
+    args.aperture = cam.aperture;
+    return {};
+}
 
 tl::expected<Inspection, std::string> inspect(const InspectArgs& args) {
     auto loaded = optics::load_lens(args.lens_path);
@@ -243,28 +263,18 @@ void add_inspect_command(CLI::App& app, int& exit_code) {
         app.add_subcommand("inspect",
                            "Paraxial data of a lens: focal length, cardinal points, stop, pupils, "
                            "f-number; with --focus the sensor position");
-    cmd->add_option("lens", args->lens_path, "Lens file (.lens or pbrt .dat)")->required();
-    cmd->add_option("--focus", args->focus_m,
-                    "Focus distance from the sensor plane to the object, metres ('inf' allowed)");
-    CLI::Option* aperture =
-        cmd->add_option("--aperture-mm", args->aperture_mm, "Diaphragm diameter, mm");
-    CLI::Option* fstop =
-        cmd->add_option("--fstop", args->fstop, "f-number to set the diaphragm to");
-    aperture->excludes(fstop);
-    CLI::Option* blades =
-        cmd->add_option("--blades", args->aperture.blades, "Diaphragm blades: a polygonal stop")
-            ->check(CLI::Range(3, 64));
-    cmd->add_option("--aperture-rotation", args->aperture.rotation_deg,
-                    "Rotation of the blades or the mask, degrees");
-    cmd->add_option("--aperture-roundness", args->aperture.roundness,
-                    "Blade curvature: 0 straight, 1 the circle")
-        ->check(CLI::Range(0.0, 1.0));
-    cmd->add_option("--aperture-mask", args->aperture.mask_path,
-                    "PNG mask of the stop, grey = transmission")
-        ->excludes(blades);
+    cmd->add_option("lens", args->overrides.lens, "Lens file (.lens or pbrt .dat)")->required();
+    camera::add_camera_options(
+        *cmd, args->overrides,
+        camera::kOptionFocus | camera::kOptionAperture | camera::kOptionShape);
     cmd->add_flag("--json", args->json, "Print the data as one JSON object");
     cmd->callback([args, &exit_code] {
         try {
+            if (auto applied = apply(*args); !applied) {
+                fmt::print(stderr, "bake inspect: {}\n", applied.error());
+                exit_code = 1;
+                return;
+            }
             const auto result = inspect(*args);
             if (!result) {
                 fmt::print(stderr, "bake inspect: {}\n", result.error());

@@ -7,8 +7,9 @@
 // Output, one line per ray, in input order:
 //     ox oy oz dx dy dz        the ray leaving the first surface: origin on it, unit direction,
 //                              17 significant digits (round-trips a double exactly)
-//     blocked INDEX REASON     0-based surface row that stopped it; aperture | tir | miss | not_converged
-//     error                    the line was malformed (the reason goes to stderr with its line
+//     blocked INDEX REASON     0-based surface row that stopped it; aperture | tir | miss |
+//     not_converged error                    the line was malformed (the reason goes to stderr with
+//     its line
 //                              number; the exit code is then 1, the other lines still run)
 #include <algorithm>
 #include <cerrno>

@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
     app.add_option("--threads", threads, "threads (default: every core)");
     app.add_option("--repeat", repeat, "runs")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
-    lens_options.plan = *camera::sample_plan_from_string(plan_name);
+    lens_options.plan = *config::from_name(camera::kSamplePlanNames, plan_name);
 
     auto scene = render::load_scene(scene_path);
     if (!scene) {

@@ -8,14 +8,25 @@
 #include <string>
 #include <string_view>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
+#include "common/cache/key.h"
+#include "common/camera/camera_options.h"
+#include "common/config/cli.h"
+#include "common/config/search_path.h"
+#include "common/config/suggest.h"
 #include "common/image/image_io.h"
 #include "render/bench/bench.h"
+#include "render/camera/scene_camera.h"
 #include "render/frame/progress.h"
 #include "render/frame/renderer.h"
-#include "render/camera/scene_camera.h"
 #include "render/scene/scene_file.h"
 
 namespace {
@@ -32,64 +43,118 @@ std::string millions(std::uint64_t n) {
     return fmt::format("{:.2f} M", static_cast<double>(n) * 1e-6);
 }
 
+// The command's own check of --out before any work: a known extension, a folder that exists or
+// can be made, and a file that can be written there (not a folder or a device).
+tl::expected<void, std::string> check_output_path(const std::string& out_path) {
+    namespace fs = std::filesystem;
+    const std::string ext = lowercase_extension(out_path);
+    if (ext != ".exr" && ext != ".pfm" && ext != ".png")
+        return tl::unexpected(
+            fmt::format("--out: {}: expected a .exr, .pfm or .png file name", out_path));
+    std::error_code ec;
+    const fs::path parent = fs::path(out_path).parent_path();
+    if (!parent.empty()) fs::create_directories(parent, ec);
+    if (ec)
+        return tl::unexpected(
+            fmt::format("--out: {}: cannot create the folder: {}", parent.string(), ec.message()));
+    if (fs::exists(out_path, ec) && !fs::is_regular_file(out_path, ec))
+        return tl::unexpected(fmt::format("--out: {}: exists and is not a regular file", out_path));
+    // a file beside it, written and removed: the folder is writable (the image itself is written
+    // to a temporary name and renamed, so nothing the user had is lost half-way)
+    const fs::path folder = parent.empty() ? fs::path(".") : parent;
+    std::string probe = (folder / ".render-write-check-XXXXXX").string();
+    const int fd = ::mkstemp(probe.data());
+    if (fd < 0)
+        return tl::unexpected(fmt::format("--out: {}: cannot write in {}: {}", out_path,
+                                          folder.string(), std::strerror(errno)));
+    ::close(fd);
+    ::unlink(probe.c_str());
+    return {};
+}
+
+// Anything in the scene that emits light: lights, emissive materials, emitting volumes.
+bool scene_has_light(const render::Scene& scene) {
+    if (!scene.lights.empty()) return true;
+    for (const render::Material& m : scene.materials)
+        if (m.kind == render::MaterialKind::emissive &&
+            (m.radiance.x > 0.0f || m.radiance.y > 0.0f || m.radiance.z > 0.0f))
+            return true;
+    for (const render::Volume& v : scene.volumes)
+        if (const auto* vdb = std::get_if<render::VdbVolume>(&v);
+            vdb && vdb->emission != render::VolumeEmission::none)
+            return true;
+    return false;
+}
+
+bool image_is_black(const image::Image& im) {
+    for (const glm::vec3& p : im.pixels)
+        if (p.x != 0.0f || p.y != 0.0f || p.z != 0.0f) return false;
+    return true;
+}
+
+// The overrides as `bake cache` options: the same camera from any folder (absolute paths).
+std::string override_arguments(const camera::CameraOverrides& c, const camera::FilmOverrides& f,
+                               const camera::CameraConfig& cam) {
+    const auto quote = config::shell_quote;
+    std::string args;
+    if (f.width) args += fmt::format(" --width {}", *f.width);
+    if (f.height) args += fmt::format(" --height {}", *f.height);
+    if (f.spp) args += fmt::format(" --spp {}", *f.spp);
+    if (f.seed) args += fmt::format(" --seed {}", *f.seed);
+    if (!c.lens.empty())
+        args += fmt::format(" --lens {}", quote(std::filesystem::absolute(cam.lens_path).string()));
+    if (c.focus_m) args += fmt::format(" --focus {}", *c.focus_m);
+    if (c.aperture_mm) args += fmt::format(" --aperture-mm {}", *c.aperture_mm);
+    if (c.fstop) args += fmt::format(" --fstop {}", *c.fstop);
+    if (c.sensor_width_mm)
+        args += fmt::format(" --sensor {}x{}", *c.sensor_width_mm, *c.sensor_height_mm);
+    if (c.blades) args += fmt::format(" --blades {}", *c.blades);
+    if (c.aperture_rotation_deg)
+        args += fmt::format(" --aperture-rotation {}", *c.aperture_rotation_deg);
+    if (c.aperture_roundness)
+        args += fmt::format(" --aperture-roundness {}", *c.aperture_roundness);
+    if (!c.aperture_mask.empty())
+        args += fmt::format(" --aperture-mask {}",
+                            quote(std::filesystem::absolute(cam.aperture.mask_path).string()));
+    if (c.spectral) args += " --spectral";
+    return args;
+}
+
 }  // namespace
 
 int run(int argc, char** argv) {
     const auto start = std::chrono::steady_clock::now();
     CLI::App app{"render: ray traces a scene through a pinhole, a thin lens or a real lens"};
-    std::string scene_path, out_path, camera_type, lens_path;
-    std::optional<int> width, height, spp, threads;
-    std::optional<std::uint64_t> seed;
-    std::optional<double> focus_m, aperture_mm, fstop, exposure;
+    app.footer(
+        "Benchmark: render bench [SCENES...] [--quick] [--out DIR]  (render bench --help)\n"
+        "Formats: docs/scene-format.md; lens and cache search: docs/search-path.md");
+    config::add_version_flag(app);
+    std::string scene_path, out_path, lens_path_folders, cache_dir;
+    std::optional<int> threads;
+    camera::CameraOverrides camera_overrides;
+    camera::FilmOverrides film_overrides;
     app.add_option("scene", scene_path, "scene file (JSON, docs/scene-format.md)")->required();
-    app.add_option("--out", out_path, "output image: .exr, .pfm or .png (default out/<scene>.png)");
-    app.add_option("--width", width, "image width in pixels")->check(CLI::Range(1, 16384));
-    app.add_option("--height", height, "image height in pixels")->check(CLI::Range(1, 16384));
-    auto* spp_option =
-        app.add_option("--spp", spp, "camera samples per pixel")->check(CLI::Range(1, 1000000));
-    app.add_option("--seed", seed, "seed of every random decision");
+    app.add_option("-o,--out", out_path,
+                   "output image: .exr, .pfm or .png (default out/<scene>.png)");
+    camera::add_film_options(app, film_overrides, camera::kOptionsFilm | camera::kOptionExposure);
     app.add_option("--threads", threads, "threads (default: every core)")
         ->check(CLI::Range(1, 4096));
-    app.add_option("--camera", camera_type, "camera model")
-        ->check(CLI::IsMember({"realistic", "thinlens", "pinhole"}));
-    app.add_option("--lens", lens_path, "lens file (.lens or pbrt .dat)");
-    app.add_option("--focus", focus_m, "focus distance from the sensor, metres")
-        ->check(CLI::PositiveNumber);
-    auto* aperture_option = app.add_option("--aperture-mm", aperture_mm,
-                                           "aperture diameter, mm (the diaphragm of a real lens)")
-                                ->check(CLI::PositiveNumber);
-    app.add_option("--fstop", fstop, "f-number")
-        ->check(CLI::PositiveNumber)
-        ->excludes(aperture_option);
-    app.add_option("--exposure", exposure, "PNG exposure, stops");
-    // the realistic camera's stop shape over the lens file's (optics/aperture_shape.h)
-    std::optional<int> blades;
-    std::optional<double> aperture_rotation, aperture_roundness;
-    std::string aperture_mask;
-    auto* blades_option =
-        app.add_option("--blades", blades, "diaphragm blades: a polygonal stop (3-64)")
-            ->check(CLI::Range(3, 64));
-    app.add_option("--aperture-rotation", aperture_rotation,
-                   "rotation of the blades or the mask, degrees");
-    app.add_option("--aperture-roundness", aperture_roundness,
-                   "blade curvature: 0 straight, 1 the circle")
-        ->check(CLI::Range(0.0, 1.0));
-    app.add_option("--aperture-mask", aperture_mask, "PNG mask of the stop, grey = transmission")
-        ->excludes(blades_option);
-    bool spectral = false;
-    app.add_flag("--spectral", spectral,
-                 "realistic camera: each sample at its own wavelength (chromatic aberration of a "
-                 "lens with dispersion; docs/spectral.md)");
+    camera::add_camera_options(app, camera_overrides,
+                               camera::kOptionCamera | camera::kOptionsLensSetup);
+    app.add_option("--lens-path", lens_path_folders,
+                   "folders to look for lens and mask files in, colon-separated (after "
+                   "LENSBAKE_LENS_PATH)");
     // the realistic camera's rays: a lens cache or live tracing (render/camera/lens_source.h)
-    render::LensSourceOptions lens_options;
-    lens_options.cache = "auto";
+    std::string cache_arg = "auto";
     std::string plan_name = "pixel";
     auto* cache_option =
-        app.add_option("--cache", lens_options.cache,
-                       "lens cache: auto (the camera's in caches/, if baked), off, or a file")
+        app.add_option("--cache", cache_arg,
+                       "lens cache: auto (the camera's, if baked), off, or a cache file")
             ->capture_default_str();
+    app.add_option("--cache-dir", cache_dir,
+                   "where --cache auto looks (default: LENSBAKE_CACHE_DIR, else caches/)");
     auto* plan_option = app.add_option("--plan", plan_name, "realistic camera's sample plan")
-                            ->check(CLI::IsMember({"pixel", "radial"}))
+                            ->check(CLI::IsMember(config::names(camera::kSamplePlanNames)))
                             ->capture_default_str();
     // adaptive sampling (render/frame/adaptive.h, docs/adaptive-sampling.md)
     bool adaptive = false, aov = false;
@@ -101,25 +166,23 @@ int run(int argc, char** argv) {
         "--target-error");
     app.add_option("--target-error", target_error,
                    "adaptive: relative standard error at which a pixel stops (default 0.01)")
-        ->check(CLI::NonNegativeNumber)
+        ->check(config::non_negative_number())
         ->needs(adaptive_flag);
     app.add_option("--min-spp", min_spp,
                    "adaptive: no pixel stops before this many samples (default 64)")
-        ->check(CLI::Range(1, 1000000))
+        ->check(CLI::Range(1, camera::kMaxSpp))
         ->needs(adaptive_flag);
     app.add_option("--max-spp", max_spp,
                    "adaptive: most samples per pixel (default: the scene's spp)")
-        ->check(CLI::Range(1, 1000000))
+        ->check(CLI::Range(1, camera::kMaxSpp))
         ->needs(adaptive_flag)
-        ->excludes(spp_option);
+        ->excludes(app.get_option("--spp"));
     app.add_flag("--aov", aov,
                  "also write NAME.spp.png/.exr (samples per pixel) and NAME.error.png/.exr "
                  "(error estimate) beside the image");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 1;  // --help: 0; a bad command line: 1
-    }
+    if (const auto done = config::parse_command_line(app, argc, argv, "render")) return *done;
+    if (!lens_path_folders.empty()) config::set_lens_path_option(lens_path_folders);
+    if (!cache_dir.empty()) config::set_cache_dir_option(cache_dir);
 
     const auto fail = [](const std::string& message) {
         fmt::print(stderr, "render: {}\n", message);
@@ -133,54 +196,43 @@ int run(int argc, char** argv) {
     // --- the command line overrides the scene file -------------------------------------------
     camera::CameraConfig& cam = scene.camera;
     camera::FilmConfig& film = scene.film;
-    if (width || height) {
-        // keep the sensor's width; its height follows the image (pixels are square)
-        film.width = width.value_or(film.width);
-        film.height = height.value_or(film.height);
-        cam.sensor_height_mm = cam.sensor_width_mm * film.height / film.width;
-    }
-    if (spp) film.spp = *spp;
-    if (max_spp) film.spp = *max_spp;  // adaptive: the passes and the cache key follow it
-    if (seed) film.seed = *seed;
-    if (exposure) film.exposure_stops = *exposure;
-    if (!camera_type.empty()) cam.type = *config::from_name(camera::kCameraTypeNames, camera_type);
-    if (!lens_path.empty()) {
-        cam.lens_path = config::resolve_scene_path(lens_path, ".");
-        if (cam.lens_path.empty())
-            return fail(fmt::format("--lens: file not found: \"{}\"", lens_path));
-    }
-    if (focus_m) cam.focus_m = *focus_m;
-    if (aperture_mm) cam.aperture_mm = *aperture_mm, cam.fstop.reset();
-    if (fstop) cam.fstop = *fstop, cam.aperture_mm.reset();
-    if (blades) cam.aperture.blades = *blades, cam.aperture.mask_path.clear();
-    if (!aperture_mask.empty()) {
-        cam.aperture.mask_path = config::resolve_scene_path(aperture_mask, ".");
-        if (cam.aperture.mask_path.empty())
-            return fail(fmt::format("--aperture-mask: file not found: \"{}\"", aperture_mask));
-        cam.aperture.blades.reset(), cam.aperture.roundness.reset();
-    }
-    if (aperture_rotation) {
-        if (!std::isfinite(*aperture_rotation))
-            return fail(fmt::format("--aperture-rotation: expected a finite number of degrees, got "
-                                    "{}",
-                                    *aperture_rotation));
-        cam.aperture.rotation_deg = *aperture_rotation;
-    }
-    if (aperture_roundness) cam.aperture.roundness = *aperture_roundness;
-    if (spectral) cam.spectral = true;
-    // a lens from the command line, or a realistic camera, fixes the focal length
-    if (!lens_path.empty() || cam.type == camera::CameraType::realistic)
-        cam.focal_length_mm.reset();
+    if (max_spp) film_overrides.spp = *max_spp;  // adaptive: the passes and the cache key follow it
+    auto notes = camera::apply_overrides(cam, film, camera_overrides, film_overrides, scene.file);
+    if (!notes) return fail(notes.error());
+    for (const std::string& note : *notes) fmt::print(stderr, "render: {}\n", note);
+    if (!scene_has_light(scene))
+        fmt::print(stderr,
+                   "render: warning: {} has no lights and nothing emissive: the image will "
+                   "be black\n",
+                   scene.file);
 
     if (out_path.empty()) out_path = fmt::format("out/{}.png", scene.name);
-    const std::string ext = lowercase_extension(out_path);
-    if (ext != ".exr" && ext != ".pfm" && ext != ".png")
-        return fail(fmt::format("--out: {}: expected a .exr, .pfm or .png file name", out_path));
+    if (auto ok = check_output_path(out_path); !ok) return fail(ok.error());
 
+    render::LensSourceOptions lens_options;
+    lens_options.cache = cache_arg;
+    lens_options.cache_dir = cache::default_cache_dir();
+    if (cache_arg != "auto" && cache_arg != "off" && !std::filesystem::exists(cache_arg)) {
+        // a word, not a path: a misspelt auto or off is not silently a file name
+        const bool looks_like_path = cache_arg.find('/') != std::string::npos ||
+                                     std::filesystem::path(cache_arg).has_extension();
+        if (!looks_like_path) {
+            const std::string best = config::closest_name(cache_arg, {"auto", "off"});
+            return fail(fmt::format(
+                "--cache: \"{}\" is neither auto, off nor an existing cache "
+                "file{}",
+                cache_arg, best.empty() ? "" : fmt::format(" (did you mean {}?)", best)));
+        }
+    }
     const auto camera_start = std::chrono::steady_clock::now();
     lens_options.cache_given = cache_option->count() > 0;
     lens_options.plan_given = plan_option->count() > 0;
-    lens_options.plan = *camera::sample_plan_from_string(plan_name);
+    lens_options.plan = *config::from_name(camera::kSamplePlanNames, plan_name);
+    lens_options.cached.bake_command = fmt::format(
+        "{} cache --scene {}{}{}", config::shell_quote(config::sibling_program("bake")),
+        config::shell_quote(std::filesystem::absolute(scene.file).lexically_normal().string()),
+        override_arguments(camera_overrides, film_overrides, cam),
+        lens_options.plan == camera::SamplePlan::radial ? " --layout radial" : "");
     lens_options.cached.on_problem = [](const std::string& m) {
         fmt::print(stderr, "render: {}\n", m);
     };
@@ -197,9 +249,16 @@ int run(int argc, char** argv) {
     options.adaptive.enabled = adaptive;
     if (target_error) options.adaptive.target_error = *target_error;
     if (min_spp) options.adaptive.min_spp = *min_spp;
-    if (adaptive && options.adaptive.min_spp > film.spp)
-        return fail(fmt::format("--min-spp {} is more than the most samples per pixel, {}",
-                                options.adaptive.min_spp, film.spp));
+    if (adaptive && options.adaptive.min_spp > film.spp) {
+        if (min_spp)
+            return fail(fmt::format("--min-spp {} is more than the most samples per pixel, {}",
+                                    options.adaptive.min_spp, film.spp));
+        fmt::print(stderr,
+                   "render: --adaptive: --min-spp is {} (the default, {}, is more than the {} "
+                   "samples per pixel at most; --max-spp N allows more)\n",
+                   film.spp, options.adaptive.min_spp, film.spp);
+        options.adaptive.min_spp = film.spp;
+    }
     if (progress.enabled())
         options.on_progress = [&](int done, int total, std::uint64_t rays) {
             progress.update(done, total, rays);
@@ -207,18 +266,16 @@ int run(int argc, char** argv) {
     auto rendered = render::render(scene, *camera, options);
     progress.finish();
     if (!rendered) return fail(rendered.error());
-    if (auto again = render::prepare_rerender(*camera); !again) return fail(again.error());
+    if (auto again = render::prepare_rerender(*camera); !again)
+        return fail(again.error());
     else if (*again) {  // the cache failed mid-render: its live fallback is ready now
         fmt::print(stderr, "render: rendering again, the cache's failed rays traced live\n");
         rendered = render::render(scene, *camera, options);
         if (!rendered) return fail(rendered.error());
     }
 
-    const std::filesystem::path parent = std::filesystem::path(out_path).parent_path();
-    std::error_code ec;
-    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-    if (ec)
-        return fail(fmt::format("{}: cannot create the folder: {}", parent.string(), ec.message()));
+    if (image_is_black(rendered->image))
+        fmt::print(stderr, "render: warning: the image is black (every pixel is zero)\n");
     image::WriteOptions write_options;
     write_options.exposure_stops = static_cast<float>(film.exposure_stops);
     if (auto written = image::write_image(out_path, rendered->image, write_options); !written)
@@ -255,9 +312,8 @@ int run(int argc, char** argv) {
         "(camera {:.2f} s, scene {:.2f} s, tracing {:.2f} s) | {} camera rays, {} rays, "
         "{:.2f} M rays/s | lens blocked {}\n",
         scene.name, film.width, film.height, spp_text, camera->mode, camera->description,
-        render::cache_summary(*camera), s.threads,
-        wall, camera_seconds, s.build_seconds, s.render_seconds, millions(s.camera_rays),
-        millions(s.rays),
+        render::cache_summary(*camera), s.threads, wall, camera_seconds, s.build_seconds,
+        s.render_seconds, millions(s.camera_rays), millions(s.rays),
         s.render_seconds > 0.0 ? static_cast<double>(s.rays) / s.render_seconds * 1e-6 : 0.0,
         blocked);
     return 0;

@@ -18,7 +18,6 @@
 #include <tbb/parallel_for.h>
 #include <catch2/catch.hpp>
 
-#include "tests/temp_dir.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
 #include "common/cache/writer.h"
@@ -26,6 +25,7 @@
 #include "common/camera/live_lens.h"
 #include "common/camera/radial_plan.h"
 #include "common/optics/trace.h"
+#include "tests/temp_dir.h"
 
 using namespace lensbake;
 namespace fs = std::filesystem;
@@ -36,7 +36,9 @@ std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
 
-fs::path temp_dir() { return testing::temp_dir_named("cache-lens"); }
+fs::path temp_dir() {
+    return testing::temp_dir_named("cache-lens");
+}
 
 // 40 x 24 px (not a multiple of the tile size in x) on a 20 x 12 mm sensor: 3 x 2 tiles.
 camera::LensSetup small_setup(double focus_m = 2.0) {
@@ -122,7 +124,7 @@ TEST_CASE("cached lens: pixel cache rays are live_lens_rays, bit for bit", "[cac
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                               static_cast<std::size_t>(threads));
     auto lens = camera::open_cached_lens(pixel_cache().string(), live_lens(), kSpp, kSeed,
-                                         camera::SamplePlan::pixel, {budget, 256u << 20, {}});
+                                         camera::SamplePlan::pixel, {budget, 256u << 20, {}, {}});
     REQUIRE(lens);
     CHECK((*lens)->header().tile_size == 16);
     const int differ = count_differences(
@@ -335,7 +337,7 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
         CHECK(c.message.empty());
         CHECK(c.summary == "off (live)");
     }
-    SECTION("auto without a cache: names the file and the bake command") {
+    SECTION("auto without a cache: one line with the bake command, absolute paths") {
         fs::remove_all(dir);
         fs::create_directories(dir);
         const auto c =
@@ -344,12 +346,12 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
         CHECK(c.summary == "none (live)");
         const auto key = cache::make_cache_key(live_lens(), kSpp, kSeed, plan);
         CHECK(c.path == (dir / cache::cache_file_name(*key)).string());
-        CHECK(c.message.find(c.path) != std::string::npos);
+        CHECK(c.message.find('\n') == std::string::npos);
         CHECK(c.message.find(c.bake_command) != std::string::npos);
         CHECK(c.bake_command ==
-              fmt::format("build/bin/bake cache --lens {} --width 40 --height 24 --spp 80 "
+              fmt::format("{}/bake cache --lens {} --width 40 --height 24 --spp 80 "
                           "--focus 2 --sensor 20x12 --seed 11 --layout radial",
-                          lens_path("double-gauss-50mm.lens")));
+                          LENSBAKE_BIN_DIR, lens_path("double-gauss-50mm.lens")));
     }
     SECTION("auto with the cache in place uses it") {
         const auto key = cache::make_cache_key(live_lens(), kSpp, kSeed, plan);

@@ -17,7 +17,6 @@
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
-#include "tests/temp_dir.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
 #include "common/cache/writer.h"
@@ -25,9 +24,10 @@
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
 #include "render/camera/lens_source.h"
-#include "render/frame/renderer.h"
 #include "render/camera/scene_camera.h"
+#include "render/frame/renderer.h"
 #include "render/scene/scene_file.h"
+#include "tests/temp_dir.h"
 
 using namespace lensbake;
 using namespace lensbake::render;
@@ -35,7 +35,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path temp_dir() { return testing::temp_dir_named("render-cache"); }
+fs::path temp_dir() {
+    return testing::temp_dir_named("render-cache");
+}
 
 constexpr int kSpp = 40;  // the pixel layout's passes [0,16) [16,40): a render crosses chunks
 constexpr std::uint64_t kSeed = 7;
@@ -212,11 +214,12 @@ TEST_CASE("render cache: auto finds the camera's cache by its key, or says how t
     const SceneCamera none = make_camera(options);
     REQUIRE(none.notes.size() == 1);
     INFO(none.notes[0]);
-    CHECK(none.notes[0].find("none for this camera") != std::string::npos);
+    CHECK(none.notes[0].find("none baked for this camera") != std::string::npos);
     CHECK(none.notes[0].find(fmt::format(
-              "build/bin/bake cache --lens {} --width 32 --height 24 --spp 40 --focus 2 "
+              "{}/bake cache --lens {} --width 32 --height 24 --spp 40 --focus 2 "
               "--sensor 24x18 --seed 7 --layout {}",
-              scene().camera.lens_path, camera::to_string(plan))) != std::string::npos);
+              LENSBAKE_BIN_DIR, fs::absolute(scene().camera.lens_path).lexically_normal().string(),
+              camera::to_string(plan))) != std::string::npos);
     CHECK(cache_summary(none) == "none (live)");
     CHECK(source_of(none).pupil_grids);
     CHECK(same_bits(render_image(none, 2), live_image(plan)));
@@ -271,7 +274,8 @@ TEST_CASE("render cache: broken and foreign caches are detected, and the image i
              "rejected (cache is for focus 3 m), live"},
         Case{"empty", "empty file (0 bytes)", "rejected (empty file), live"},
         Case{"not a cache", "not a lens cache", "rejected (not a lens cache), live"},
-        Case{"missing", "does not exist: tracing the lens live. To bake it: build/bin/bake cache",
+        Case{"missing",
+             "does not exist: tracing the lens live. To bake it: " LENSBAKE_BIN_DIR "/bake cache",
              "missing (live)"});
     CAPTURE(c.name);
 
@@ -311,7 +315,7 @@ TEST_CASE("render cache: broken and foreign caches are detected, and the image i
     CHECK(cam.notes[0].find("tracing the lens live") != std::string::npos);
     // the bake command: into the file named only when it is not there yet, never over a file
     // the user has (it may be a good cache for another camera)
-    CHECK(cam.notes[0].find("build/bin/bake cache ") != std::string::npos);
+    CHECK(cam.notes[0].find(LENSBAKE_BIN_DIR "/bake cache ") != std::string::npos);
     CHECK((cam.notes[0].find("--out " + p.string()) != std::string::npos) == (name == "missing"));
     CHECK(cache_summary(cam) == c.summary);
     CHECK(source_of(cam).source == LensRaySource::live_pixel);

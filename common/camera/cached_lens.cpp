@@ -8,8 +8,20 @@
 #include <tbb/parallel_for.h>
 
 #include "common/cache/chunk_rays.h"
+#include "common/config/cli.h"
+#include "common/config/search_path.h"
 
 namespace lensbake::camera {
+
+namespace {
+
+std::string absolute_path(const std::string& path) {
+    std::error_code ec;
+    const std::filesystem::path absolute = std::filesystem::absolute(path, ec);
+    return ec ? path : absolute.lexically_normal().string();
+}
+
+}  // namespace
 
 CachedLensStats CachedLens::stats() const {
     std::lock_guard lock(mutex_);
@@ -298,17 +310,11 @@ void cached_lens_rays(CachedLens& lens, int x, int y, std::uint32_t sample_begin
 std::string bake_cache_command(const LiveLens& live, int spp, std::uint64_t seed, SamplePlan plan,
                                const std::string& out) {
     const LensSetup& s = live.setup;
-    const auto quote = [](const std::string& text) {
-        if (text.find_first_of(" \t'\"$\\") == std::string::npos) return text;
-        std::string q = "'";
-        for (char ch : text) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-        return q + "'";
-    };
-    std::string cmd = fmt::format(
-        "build/bin/bake cache --lens {} --width {} --height {} --spp {} "
-        "--focus {} --sensor {}x{}",
-        quote(s.lens_path), s.width, s.height, spp, s.focus_m, s.sensor_width_mm,
-        s.sensor_height_mm);
+    const auto quote = config::shell_quote;
+    std::string cmd =
+        fmt::format("{} cache --lens {} --width {} --height {} --spp {} --focus {} --sensor {}x{}",
+                    quote(config::sibling_program("bake")), quote(absolute_path(s.lens_path)),
+                    s.width, s.height, spp, s.focus_m, s.sensor_width_mm, s.sensor_height_mm);
     if (s.fstop) cmd += fmt::format(" --fstop {}", *s.fstop);
     if (live.spectral) cmd += " --spectral";  // the lens disperses and the camera is spectral
     if (s.aperture_mm) cmd += fmt::format(" --aperture-mm {}", *s.aperture_mm);
@@ -317,11 +323,20 @@ std::string bake_cache_command(const LiveLens& live, int spp, std::uint64_t seed
         if (a.blades) cmd += fmt::format(" --blades {}", *a.blades);
         if (a.rotation_deg) cmd += fmt::format(" --aperture-rotation {}", *a.rotation_deg);
         if (a.roundness) cmd += fmt::format(" --aperture-roundness {}", *a.roundness);
-        if (!a.mask_path.empty()) cmd += fmt::format(" --aperture-mask {}", quote(a.mask_path));
+        if (!a.mask_path.empty())
+            cmd += fmt::format(" --aperture-mask {}", quote(absolute_path(a.mask_path)));
     }
     cmd += fmt::format(" --seed {} --layout {}", seed, to_string(plan));
-    if (!out.empty()) cmd += fmt::format(" --out {}", quote(out));
+    if (!out.empty()) cmd += fmt::format(" --out {}", quote(absolute_path(out)));
     return cmd;
+}
+
+std::string suggested_bake_command(const CachedLensOptions& options, const LiveLens& live, int spp,
+                                   std::uint64_t seed, SamplePlan plan, const std::string& out) {
+    if (options.bake_command.empty()) return bake_cache_command(live, spp, seed, plan, out);
+    if (out.empty()) return options.bake_command;
+    return fmt::format("{} --out {}", options.bake_command,
+                       config::shell_quote(absolute_path(out)));
 }
 
 LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& live, int spp,
@@ -341,13 +356,12 @@ LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& li
             return choice;
         }
         choice.path = (std::filesystem::path(cache_dir) / cache::cache_file_name(*key)).string();
-        choice.bake_command = bake_cache_command(live, spp, seed, plan);
+        choice.bake_command = suggested_bake_command(options, live, spp, seed, plan);
         std::error_code ec;
         if (!std::filesystem::exists(choice.path, ec)) {
             choice.message = fmt::format(
-                "lens cache: none for this camera ({} does not exist): "
-                "tracing the lens live. To bake it: {}",
-                choice.path, choice.bake_command);
+                "lens cache: none baked for this camera: tracing the lens live. To bake it: {}",
+                choice.bake_command);
             choice.summary = "none (live)";
             return choice;
         }
@@ -356,9 +370,10 @@ LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& li
         // Never suggest baking over a file the user has: it may be a good cache for another
         // camera. A file that is not there yet may be baked under that name.
         std::error_code ec;
-        choice.bake_command = std::filesystem::exists(choice.path, ec)
-                                  ? bake_cache_command(live, spp, seed, plan)
-                                  : bake_cache_command(live, spp, seed, plan, choice.path);
+        choice.bake_command =
+            std::filesystem::exists(choice.path, ec)
+                ? suggested_bake_command(options, live, spp, seed, plan)
+                : suggested_bake_command(options, live, spp, seed, plan, choice.path);
     }
     auto opened = open_cached_lens(choice.path, live, spp, seed, plan, std::move(options));
     if (!opened) {

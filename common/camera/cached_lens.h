@@ -48,6 +48,9 @@ struct CachedLensOptions {
     std::uint64_t verify_at_open_max_bytes = std::uint64_t{256} << 20;
     // Called once, with the first problem found in a chunk (from whichever thread found it).
     std::function<void(const std::string&)> on_problem;
+    // The command to suggest for baking the missing cache (`render` passes "bake cache --scene
+    // S" with its overrides); empty: bake_cache_command's, from the lens set-up.
+    std::string bake_command;
 };
 
 struct CachedLensStats {
@@ -168,9 +171,14 @@ LensCacheChoice choose_lens_cache(std::string_view cache_arg, const LiveLens& li
                                   CachedLensOptions options = {},
                                   const std::string& cache_dir = cache::default_cache_dir());
 
-// "build/bin/bake cache --lens ... --layout radial [--out FILE]": bakes the cache that `live`
-// with spp / seed / plan wants.
+// "/path/to/bake cache --lens ... --layout radial [--out FILE]": bakes the cache that `live`
+// with spp / seed / plan wants; absolute paths, so that it works from any folder.
 std::string bake_cache_command(const LiveLens& live, int spp, std::uint64_t seed, SamplePlan plan,
                                const std::string& out = "");
+
+// options.bake_command (with --out FILE when `out` is given), or bake_cache_command's.
+std::string suggested_bake_command(const CachedLensOptions& options, const LiveLens& live, int spp,
+                                   std::uint64_t seed, SamplePlan plan,
+                                   const std::string& out = "");
 
 }  // namespace lensbake::camera

@@ -148,8 +148,7 @@ tl::expected<CameraFilm, std::string> read_camera_film(const json& scene, const 
     cf.film = read_film_config(film_fields);
     if (auto done = film_fields.finish(); !done) return tl::unexpected(done.error());
     // without sensor_mm: 36 mm wide, the film's aspect (square pixels)
-    if (!scene["camera"].contains("sensor_mm"))
-        cf.camera.sensor_height_mm = cf.camera.sensor_width_mm * cf.film.height / cf.film.width;
+    if (!scene["camera"].contains("sensor_mm")) sensor_follows_film(cf.camera, cf.film);
     if (auto checked = check_camera_film(cf.camera, cf.film, file); !checked)
         return tl::unexpected(checked.error());
     return cf;
@@ -159,6 +158,10 @@ tl::expected<CameraFilm, std::string> load_camera_film(const std::string& scene_
     auto parsed = config::load_json(scene_path);
     if (!parsed) return tl::unexpected(parsed.error());
     return read_camera_film(*parsed, scene_path);
+}
+
+void sensor_follows_film(CameraConfig& camera, const FilmConfig& film) {
+    camera.sensor_height_mm = camera.sensor_width_mm * film.height / film.width;
 }
 
 LensSetup lens_setup(const CameraConfig& c, const FilmConfig& film) {

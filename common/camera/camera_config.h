@@ -122,6 +122,9 @@ tl::expected<CameraFilm, std::string> read_camera_film(const nlohmann::json& sce
 // Reads a scene file's camera and film blocks (what `bake cache --scene` needs).
 tl::expected<CameraFilm, std::string> load_camera_film(const std::string& scene_path);
 
+// A sensor without an explicit size: 36 mm wide, its height the film's aspect (square pixels).
+void sensor_follows_film(CameraConfig& camera, const FilmConfig& film);
+
 // The realistic camera's lens set-up.
 LensSetup lens_setup(const CameraConfig& camera, const FilmConfig& film);
 

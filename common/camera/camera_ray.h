@@ -11,9 +11,9 @@
 namespace lensbake::camera {
 
 struct CameraRay {
-    glm::vec3 o_mm{0.0f};     // origin, camera space, mm (on the front element for real lenses)
-    glm::vec3 d{0.0f};        // unit direction, camera space, toward the object (d.z < 0)
-    float weight = 0.0f;      // radiometric weight; 0 = the lens blocked this sample
+    glm::vec3 o_mm{0.0f};        // origin, camera space, mm (on the front element for real lenses)
+    glm::vec3 d{0.0f};           // unit direction, camera space, toward the object (d.z < 0)
+    float weight = 0.0f;         // radiometric weight; 0 = the lens blocked this sample
     float wavelength_nm = 0.0f;  // 0 = RGB (no wavelength); room for spectral lenses
 };
 

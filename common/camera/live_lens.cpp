@@ -6,8 +6,8 @@
 #include <numbers>
 
 #include <fmt/format.h>
-#include <glm/vec2.hpp>
 #include <tbb/parallel_for.h>
+#include <glm/vec2.hpp>
 
 #include "common/color/wavelength_sampling.h"
 #include "common/optics/lens_file.h"
@@ -199,8 +199,9 @@ PupilGrid make_pupil_grid(const LiveLens& lens, double r0_mm, double r1_mm,
     if (y_max < 0.0) return PupilGrid{};  // nothing gets through: every sample here is blocked
     // one coarse step of margin: the probe may fall just inside the region's rim
     const double step = 2.0 * e / (kCoarsePoints - 1);
-    Lattice fine{std::max(-e, x_min - step), -std::min(e, y_max + step), std::min(e, x_max + step),
-                 std::min(e, y_max + step), kPupilGridCells * kSub + 1, kPupilGridCells * kSub + 1};
+    Lattice fine{std::max(-e, x_min - step), -std::min(e, y_max + step),
+                 std::min(e, x_max + step),  std::min(e, y_max + step),
+                 kPupilGridCells * kSub + 1, kPupilGridCells * kSub + 1};
     std::vector<std::uint8_t> fine_open, sector_open;
     open_points(lens, fine, r0_mm, r1_mm, fine_open, sectors ? &sector_open : nullptr);
     if (sectors) grids_of(fine, sector_open.data(), sectors, kShapeSectors);
@@ -215,8 +216,12 @@ double on_axis_irradiance(const LiveLens& lens, const PupilGrid& centre) {
     constexpr int n = 512;
     const double w = centre.cell_w_mm * kPupilGridCells / n;
     const double h = centre.cell_h_mm * kPupilGridCells / n;
-    Lattice mid{centre.x0_mm + 0.5 * w, centre.y0_mm + 0.5 * h,
-                centre.x0_mm + (n - 0.5) * w, centre.y0_mm + (n - 0.5) * h, n, n};
+    Lattice mid{centre.x0_mm + 0.5 * w,
+                centre.y0_mm + 0.5 * h,
+                centre.x0_mm + (n - 0.5) * w,
+                centre.y0_mm + (n - 0.5) * h,
+                n,
+                n};
     const double dz = lens.sampling_plane_z_mm - lens.sensor_z_mm;
     double sum = 0.0;
     std::vector<std::uint8_t> row;
@@ -246,7 +251,7 @@ int polygon_sector(const LiveLens& lens, double cos_phi, double sin_phi, bool& m
     }();
     const double cr = lens.aperture.cos_rotation, sr = lens.aperture.sin_rotation;
     double zx = cos_phi * cr + sin_phi * sr, zy = sin_phi * cr - cos_phi * sr;  // e^(i phi')
-    double wx = 1.0, wy = 0.0;  // z^N by squaring
+    double wx = 1.0, wy = 0.0;                                                  // z^N by squaring
     for (int n = lens.aperture.shape.blades; n > 0; n >>= 1) {
         if (n & 1) {
             const double x = wx * zx - wy * zy;
@@ -278,8 +283,8 @@ tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup) {
     if (setup.width <= 0 || setup.height <= 0)
         return tl::unexpected(std::string("film resolution must be positive"));
     if (!(setup.focus_m > 0.0) || !std::isfinite(setup.focus_m))
-        return tl::unexpected(fmt::format("focus distance must be a positive number of metres, got {}",
-                                          setup.focus_m));
+        return tl::unexpected(fmt::format(
+            "focus distance must be a positive number of metres, got {}", setup.focus_m));
 
     auto loaded = optics::load_lens(setup.lens_path);
     if (!loaded) return tl::unexpected(loaded.error());
@@ -287,7 +292,8 @@ tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup) {
 
     // Aperture: a diaphragm diameter, or the diameter that reaches an f-number.
     if (setup.aperture_mm && setup.fstop)
-        return tl::unexpected(std::string("give the aperture as a diameter or as an f-number, not both"));
+        return tl::unexpected(
+            std::string("give the aperture as a diameter or as an f-number, not both"));
     if (setup.fstop) {
         auto diameter = optics::diaphragm_for_fstop(lens.prescription, *setup.fstop);
         if (!diameter) return tl::unexpected(diameter.error());
@@ -333,8 +339,8 @@ tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup) {
 }
 
 tl::expected<void, std::string> add_pupil_grids(LiveLens& lens) {
-    const bool polygon = lens.aperture.shape.kind == optics::StopShapeKind::polygon &&
-                         !lens.aperture.circle;
+    const bool polygon =
+        lens.aperture.shape.kind == optics::StopShapeKind::polygon && !lens.aperture.circle;
     lens.shaped_bands.assign(polygon ? size_t{kRadialBands} * kShapeSectors : 0, PupilGrid{});
     tbb::parallel_for(0, kRadialBands, [&](int b) {
         lens.bands[b] = make_pupil_grid(
@@ -360,8 +366,9 @@ tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup) {
 void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
                     std::uint32_t sample_begin, int count, CameraRay* out) {
     const LensSetup& s = lens.setup;
-    const std::uint32_t pixel = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(s.width) +
-                                static_cast<std::uint32_t>(x);
+    const std::uint32_t pixel =
+        static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(s.width) +
+        static_cast<std::uint32_t>(x);
     const double dz = lens.sampling_plane_z_mm - lens.sensor_z_mm;  // < 0
 
     optics::RayBatch batch;
@@ -389,8 +396,8 @@ void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
             const PupilGrid* sampled = &lens.bands[band];
             bool mirror = false;
             if (!lens.shaped_bands.empty()) {  // a polygon stop: the grid of its angle's sector
-                const int sector = polygon_sector(lens, r > 0.0 ? p.x / r : 1.0,
-                                                  r > 0.0 ? p.y / r : 0.0, mirror);
+                const int sector =
+                    polygon_sector(lens, r > 0.0 ? p.x / r : 1.0, r > 0.0 ? p.y / r : 0.0, mirror);
                 sampled = &lens.shaped_bands[static_cast<size_t>(band) * kShapeSectors + sector];
             }
             const PupilGrid& grid = *sampled;
@@ -401,8 +408,8 @@ void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
                 continue;
             }
             // pupil point: uniform over the band's open cells, then rotated to p's azimuth
-            const double pick = rng.uniform(sampling::dim::lens_u) *
-                                static_cast<double>(grid.open_cells.size());
+            const double pick =
+                rng.uniform(sampling::dim::lens_u) * static_cast<double>(grid.open_cells.size());
             const size_t index = std::min(grid.open_cells.size() - 1, static_cast<size_t>(pick));
             const double fx = pick - static_cast<double>(index);
             const double fy = rng.uniform(sampling::dim::lens_v);
@@ -438,8 +445,7 @@ void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
             double w = weight[k];
             // the stop's shape where the ray crossed it (a circle: nothing to test)
             if (!lens.aperture.circle && batch.reason[k] == optics::Blocked::none)
-                w *= optics::aperture_transmission(lens.aperture, batch.stop_x[k],
-                                                   batch.stop_y[k]);
+                w *= optics::aperture_transmission(lens.aperture, batch.stop_x[k], batch.stop_y[k]);
             if (batch.reason[k] != optics::Blocked::none || w == 0.0) {
                 ray = CameraRay{};
                 continue;

@@ -76,20 +76,20 @@ struct PupilGrid {
 };
 inline constexpr int kPupilGridCells = 128;  // cells per side of each band's grid
 static_assert(kPupilGridCells * kPupilGridCells <= 65536, "cell indices fit 16 bits");
-inline constexpr int kShapeSectors = 8;      // polygon stops: grids per band (see the top)
+inline constexpr int kShapeSectors = 8;  // polygon stops: grids per band (see the top)
 
 struct LiveLens {
     LensSetup setup;
     optics::Prescription prescription;  // with the diaphragm as set up
     optics::GaussianOptics optics;      // paraxial analysis of that prescription
     optics::TraceLens<double> trace_lens;
-    double sensor_z_mm = 0.0;           // sensor plane in camera (lens) space
-    double sampling_plane_z_mm = 0.0;   // plane of the pupil grids (the rear vertex)
-    double probe_extent_mm = 0.0;       // half-size of the square where any ray gets through
-    double field_radius_mm = 0.0;       // half the sensor diagonal
-    double weight_scale = 0.0;          // 1 / (on-axis sensor irradiance for radiance 1)
-    std::vector<PupilGrid> bands;       // per radial band of sensor radius (the circular stop)
-    optics::ApertureShape aperture;     // the stop's shape; circle: the camera skips it
+    double sensor_z_mm = 0.0;             // sensor plane in camera (lens) space
+    double sampling_plane_z_mm = 0.0;     // plane of the pupil grids (the rear vertex)
+    double probe_extent_mm = 0.0;         // half-size of the square where any ray gets through
+    double field_radius_mm = 0.0;         // half the sensor diagonal
+    double weight_scale = 0.0;            // 1 / (on-axis sensor irradiance for radiance 1)
+    std::vector<PupilGrid> bands;         // per radial band of sensor radius (the circular stop)
+    optics::ApertureShape aperture;       // the stop's shape; circle: the camera skips it
     std::vector<PupilGrid> shaped_bands;  // polygon stops: band * kShapeSectors + sector
     // Spectral (setup.spectral and a lens that disperses, docs/spectral.md): the refraction
     // constants per wavelength bin. Each sample's bin comes from color/wavelength_sampling.h

@@ -10,22 +10,6 @@
 
 namespace lensbake::camera {
 
-const char* to_string(SamplePlan plan) {
-    switch (plan) {
-        case SamplePlan::pixel:
-            return "pixel";
-        case SamplePlan::radial:
-            return "radial";
-    }
-    return "?";
-}
-
-std::optional<SamplePlan> sample_plan_from_string(std::string_view name) {
-    for (SamplePlan p : {SamplePlan::pixel, SamplePlan::radial})
-        if (name == to_string(p)) return p;
-    return std::nullopt;
-}
-
 RadialPlan make_radial_plan(const LensSetup& s, int spp) {
     RadialPlan plan;
     const double pitch_mm = std::min(s.sensor_width_mm / s.width, s.sensor_height_mm / s.height);

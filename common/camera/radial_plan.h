@@ -48,14 +48,21 @@
 
 #include "common/camera/camera_ray.h"
 #include "common/camera/live_lens.h"
+#include "common/config/names.h"
 #include "common/sampling/random.h"
 
 namespace lensbake::camera {
 
 enum class SamplePlan : std::uint32_t { pixel = 0, radial = 1 };
 
-const char* to_string(SamplePlan plan);  // "pixel", "radial"
-std::optional<SamplePlan> sample_plan_from_string(std::string_view name);
+inline constexpr config::NameTable<SamplePlan, 2> kSamplePlanNames{{
+    {SamplePlan::pixel, "pixel"},
+    {SamplePlan::radial, "radial"},
+}};
+
+inline std::string_view to_string(SamplePlan plan) {
+    return config::name_of(kSamplePlanNames, plan);
+}
 
 inline constexpr double kRadialBinMaxWidthMm = 0.002;
 inline constexpr int kRadialBundleMin = 64;

@@ -92,6 +92,13 @@ std::string describe_search_path(const std::string& first_folder) {
     return text;
 }
 
+std::string sibling_program(const std::string& name) {
+    const fs::path bin = executable_folder();
+    std::error_code ec;
+    if (!bin.empty() && fs::is_regular_file(bin / name, ec)) return (bin / name).string();
+    return name;
+}
+
 std::string cache_folder() {
     if (!cache_dir_option().empty()) return cache_dir_option();
     if (const char* env = std::getenv("LENSBAKE_CACHE_DIR"); env && *env) return env;

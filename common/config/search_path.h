@@ -36,6 +36,10 @@ std::string resolve_data_path(const std::string& path, const std::string& first_
 // messages.
 std::string describe_search_path(const std::string& first_folder);
 
+// The absolute path of a program beside the running one ("bake" beside "render"), or just its
+// name when it is not there (then it is looked for on PATH).
+std::string sibling_program(const std::string& name);
+
 // Where lens caches are written and looked for.
 std::string cache_folder();
 

@@ -113,7 +113,8 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
             s.notes.push_back(
                 fmt::format("lens cache: {} does not exist: tracing the lens live. To bake it: {}",
                             options.cache,
-                            camera::bake_cache_command(*s.live, spp, seed, s.plan, options.cache)));
+                            camera::suggested_bake_command(cached, *s.live, spp, seed, s.plan,
+                                                           options.cache)));
         } else {
             camera::LensCacheChoice choice =
                 camera::choose_lens_cache(options.cache, *s.live, spp, seed, s.plan,
