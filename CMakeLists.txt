@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
 project(lensbake VERSION 0.1.0 LANGUAGES CXX)
+include(GNUInstallDirs)
 
 # --- options -------------------------------------------------------------------------------
 option(LENSBAKE_NATIVE "Compile for this machine's CPU (-march=native)" ON)
@@ -64,6 +65,13 @@ target_link_libraries(bake PRIVATE lensbake_common CLI11::CLI11)
 if(EXISTS ${CMAKE_SOURCE_DIR}/render/CMakeLists.txt)
     add_subdirectory(render)
 endif()
+
+# --- install: cmake --install build [--prefix P] (docs/search-path.md) --------------------------
+install(TARGETS bake RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY lenses scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/lensbake
+        PATTERN "*.tmp*" EXCLUDE)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # --- tests ---------------------------------------------------------------------------------
 if(LENSBAKE_TESTS)

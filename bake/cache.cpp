@@ -1,35 +1,24 @@
-// `bake cache (--scene SCENE.json | --lens LENS --width W --height H --spp N [--focus M]
-//  [--aperture-mm D | --fstop F] [--sensor WxH]) [--seed S] [--layout pixel|radial] [--out FILE]`:
-// traces the camera rays of a realistic camera once and stores them in a lens cache
-// (docs/cache-format.md) that `render --cache auto` finds again.
+// `bake cache (--scene SCENE.json | --lens LENS --width W --height H --spp N) [camera and film
+//  options] [--layout pixel|radial] [-o FILE]`: traces the camera rays of a realistic camera once
+// and stores them in a lens cache (docs/cache-format.md) that `render --cache auto` finds again.
 //
-// | option        | unit | default                  | meaning                                    |
-// |---------------|------|--------------------------|--------------------------------------------|
-// | --scene       |      |                          | take lens, focus, aperture, sensor, film   |
-// |               |      |                          | size, spp and seed from a scene's camera   |
-// |               |      |                          | and film blocks (excludes the five below)  |
-// | --lens        |      |                          | lens file (.lens or pbrt .dat)             |
-// | --width       | px   |                          | image width                                |
-// | --height      | px   |                          | image height                               |
-// | --spp         |      |                          | samples per pixel                          |
-// | --focus       | m    | 2                        | object distance from the sensor plane      |
-// | --aperture-mm | mm   | as in the lens file      | diaphragm diameter (excludes --fstop)      |
-// | --fstop       |      |                          | f-number                                   |
-// | --sensor      | mm   | 36x24                    | sensor size WxH                            |
-// | --blades      |      | the lens's stop          | a polygonal stop of N blades (3-64)        |
-// | --aperture-rotation | deg | the lens's / 0      | turns the blades or the mask               |
-// | --aperture-roundness | | the lens's / 0         | blade curvature, 0 straight .. 1 circle    |
-// | --aperture-mask |    | none                     | PNG stop mask (grey = transmission)        |
-// |               |      |                          | (the four: pixel layout keys; a radial     |
-// |               |      |                          | cache serves every shape)                  |
-// | --spectral    |      | off (or the scene's)     | each ray at its own wavelength (a lens     |
-// |               |      |                          | with dispersion; docs/spectral.md)         |
-// | --seed        |      | 0 (or the scene's)       | seed of every random decision              |
-// | --layout      |      | pixel                    | sample plan: pixel or radial               |
-// | --out         |      | caches/<lens>-<layout>-<key>.lbc | where to write                     |
-// | --level       |      | 3                        | zstd level (1-19)                          |
-// | --no-shuffle  |      |                          | store records without the byte shuffle     |
-// | --threads     |      | every core               | threads                                    |
+// The camera: the scene's camera and film blocks (or, without --scene, the lens and film
+// options alone), then the camera and film options (common/camera/camera_options.h: --lens
+// --focus --aperture-mm --fstop --sensor --blades --aperture-rotation --aperture-roundness
+// --aperture-mask --spectral --width --height --spp --seed), applied as `render` applies them
+// (common/camera/camera_overrides.h), so that `render SCENE [options]` finds the cache that
+// `bake cache --scene SCENE [the same options]` bakes. The stop's shape is part of a pixel
+// cache's key only; a radial cache serves every shape.
+//
+// | option        | default                          | meaning                                |
+// |---------------|----------------------------------|----------------------------------------|
+// | --layout      | pixel                            | sample plan: pixel or radial           |
+// | -o, --out     | <cache folder>/<lens>-<layout>-<key>.lbc | where to write                 |
+// | --cache-dir   | LENSBAKE_CACHE_DIR, else caches/ | the cache folder (docs/search-path.md) |
+// | --lens-path   |                                  | more folders to find lens files in     |
+// | --level       | 3                                | zstd level (1-19)                      |
+// | --no-shuffle  |                                  | store records without the byte shuffle |
+// | --threads     | every core                       | threads                                |
 #include <unistd.h>
 
 #include <chrono>

@@ -1,5 +1,6 @@
 // `bake diagram LENS --out lens.svg [--focus M] [--rays N]`: the lens's layout drawing (true
 // element profiles, stop, sensor, exactly traced ray fans) as SVG; see optics/lens_diagram.h.
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -56,6 +57,12 @@ tl::expected<void, std::string> write_atomically(const std::string& path, const 
 }
 
 tl::expected<void, std::string> run_diagram(const DiagramArgs& args) {
+    // the diagram is SVG: a .png (or any other) name would hold SVG text under a wrong name
+    std::string ext = std::filesystem::path(args.out_path).extension().string();
+    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext != ".svg")
+        return tl::unexpected(
+            fmt::format("--out: {}: the diagram is SVG: give a .svg file name", args.out_path));
     const auto lens = optics::load_lens(args.lens_path);
     if (!lens) return tl::unexpected(lens.error());
     optics::DiagramOptions options;

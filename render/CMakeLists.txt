@@ -49,6 +49,9 @@ add_dependencies(lensbake_render lensbake_vdb)  # whatever links the renderer fi
 
 add_executable(render main.cpp)
 target_link_libraries(render PRIVATE lensbake_render_bench CLI11::CLI11)
+install(TARGETS render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# lib/lensbake, not the multiarch libdir: render/volume/grid.cpp looks for it at ../lib/lensbake
+install(TARGETS lensbake_vdb LIBRARY DESTINATION lib/lensbake)
 
 # The scenes' generated volumes (tools/make_volumes.cpp): written into scenes/volumes/ (git-
 # ignored) by the build, so that a fresh clone renders its volume scenes with nothing downloaded.

@@ -36,7 +36,7 @@
 #include "common/optics/lens_file.h"
 #include "common/optics/trace.h"
 #include "common/sampling/random.h"
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 namespace fs = std::filesystem;

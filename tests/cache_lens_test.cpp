@@ -25,7 +25,7 @@
 #include "common/camera/live_lens.h"
 #include "common/camera/radial_plan.h"
 #include "common/optics/trace.h"
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 namespace fs = std::filesystem;

@@ -13,7 +13,7 @@
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 #include "common/cache/format.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"

@@ -16,6 +16,7 @@
 
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
+#include "tests/test_helpers.h"
 
 namespace fs = std::filesystem;
 using namespace lensbake::optics;
@@ -381,21 +382,10 @@ TEST_CASE("lens_diagram: bad options are errors", "[optics][diagram]") {
 
 namespace {
 
-struct Run {
-    int exit_code = -1;
-    std::string output;  // stdout and stderr
-};
+using Run = lensbake::testing::CommandResult;
 
 Run run(const std::string& args) {
-    const std::string cmd = std::string(LENSBAKE_BIN_DIR) + "/bake " + args + " 2>&1";
-    Run r;
-    FILE* pipe = popen(cmd.c_str(), "r");
-    REQUIRE(pipe != nullptr);
-    char buf[512];
-    while (size_t n = fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
-    const int status = pclose(pipe);
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
+    return lensbake::testing::run_command(std::string(LENSBAKE_BIN_DIR) + "/bake " + args);
 }
 
 }  // namespace

@@ -19,7 +19,7 @@
 #include "render/frame/renderer.h"
 #include "render/camera/scene_camera.h"
 #include "render/scene/scene_file.h"
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 using namespace lensbake::render;

@@ -1,11 +1,11 @@
-// Participating media (render/volume/medium.h, volume/grid.h, volume/majorant.h, volume_integrator.h):
-// no OpenVDB without a VDB volume; majorants that bound the interpolated grid and a DDA that
-// visits the right blocks (worked by hand); homogeneous transmittance exp(-sigma_t d), exactly
-// and through delta tracking and rendering; a constant VDB grid renders as the homogeneous fog;
-// delta and ratio tracking are unbiased against a fine ray-marched reference on a heterogeneous
-// grid; single scattering and emission against quadrature and closed forms; the phase functions
-// and the blackbody colours; live and cached lens, 1 and 2 threads, adaptive sampling; every
-// kind of bad volume input.
+// Participating media (render/volume/medium.h, volume/grid.h, volume/majorant.h,
+// volume_integrator.h): no OpenVDB without a VDB volume; majorants that bound the interpolated grid
+// and a DDA that visits the right blocks (worked by hand); homogeneous transmittance exp(-sigma_t
+// d), exactly and through delta tracking and rendering; a constant VDB grid renders as the
+// homogeneous fog; delta and ratio tracking are unbiased against a fine ray-marched reference on a
+// heterogeneous grid; single scattering and emission against quadrature and closed forms; the phase
+// functions and the blackbody colours; live and cached lens, 1 and 2 threads, adaptive sampling;
+// every kind of bad volume input.
 //
 // Statistical checks compare with the estimator's own standard error (from the sample variance,
 // or binomial where the estimator is 0 or a constant): |z| < 4.5 (p < 1e-5 per check).
@@ -35,15 +35,15 @@
 #include "common/camera/live_lens.h"
 #include "common/image/image.h"
 #include "common/image/metrics.h"
-#include "render/volume/medium.h"
-#include "render/volume/phase_function.h"
-#include "render/frame/renderer.h"
 #include "render/camera/scene_camera.h"
+#include "render/frame/renderer.h"
 #include "render/scene/scene_file.h"
 #include "render/volume/blackbody.h"
 #include "render/volume/grid.h"
 #include "render/volume/majorant.h"
-#include "tests/temp_dir.h"
+#include "render/volume/medium.h"
+#include "render/volume/phase_function.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 using namespace lensbake::render;
@@ -217,13 +217,9 @@ TEST_CASE("volumes: scenes without VDB volumes never load or initialise OpenVDB"
 }
 
 TEST_CASE("volumes: the render executable does not link OpenVDB", "[render][volume]") {
-    const std::string cmd = fmt::format("ldd {}/render 2>&1", LENSBAKE_BIN_DIR);
-    FILE* pipe = popen(cmd.c_str(), "r");
-    REQUIRE(pipe != nullptr);
-    std::string output;
-    char buf[512];
-    while (size_t n = fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
-    REQUIRE(pclose(pipe) == 0);
+    const auto ldd = testing::run_command(fmt::format("ldd {}/render", LENSBAKE_BIN_DIR));
+    REQUIRE(ldd.exit_code == 0);
+    const std::string& output = ldd.output;
     CAPTURE(output);
     CHECK_THAT(output, Contains("libembree"));  // it is the renderer's list of libraries
     CHECK_THAT(output, !Contains("openvdb"));
@@ -994,17 +990,12 @@ TEST_CASE("volumes: render exits with an error for a bad volume", "[render][volu
     const fs::path scene = temp_dir() / "cli.json";
     std::ofstream(scene) << R"({"camera": {"type": "pinhole"},
         "volumes": [{"type": "vdb", "file": "cli.vdb", "grid": "smoke", "sigma_s": 1}]})";
-    const std::string cmd = fmt::format("{}/render {} --out {} 2>&1", LENSBAKE_BIN_DIR,
-                                        scene.string(), (temp_dir() / "cli.png").string());
-    FILE* pipe = popen(cmd.c_str(), "r");
-    REQUIRE(pipe != nullptr);
-    std::string output;
-    char buf[512];
-    while (size_t n = fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
-    const int status = pclose(pipe);
+    const auto run =
+        testing::run_command(fmt::format("{}/render {} --out {}", LENSBAKE_BIN_DIR, scene.string(),
+                                         (temp_dir() / "cli.png").string()));
+    const std::string& output = run.output;
     CAPTURE(output);
-    REQUIRE(WIFEXITED(status));
-    CHECK(WEXITSTATUS(status) == 1);
+    CHECK(run.exit_code == 1);
     CHECK_THAT(output, Contains("cli.json: volumes[0].grid: "));
     CHECK_THAT(output, Contains("no grid named \"smoke\" (grids: density (float))"));
     CHECK_FALSE(fs::exists(temp_dir() / "cli.png"));

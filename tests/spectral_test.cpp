@@ -24,7 +24,7 @@
 #include "common/optics/paraxial.h"
 #include "common/optics/trace.h"
 #include "common/sampling/random.h"
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 using namespace lensbake::optics;

@@ -28,9 +28,9 @@ constexpr size_t magic = 0, format_version = 8, header_bytes = 12, layout = 16, 
                  first_pass_samples = 196, pass_growth = 200, max_chunk_samples = 204,
                  bins_per_chunk = 208, sensor_z_mm = 216, record_count = 224, chunk_count = 232,
                  index_offset = 240, index_bytes = 248, index_checksum = 256, file_bytes = 264,
-                 stop_kind = 272, stop_blades = 276, stop_rotation_deg = 280,
-                 stop_roundness = 288, stop_mask_hash = 296, spectral = 304,
-                 glass_catalogue_version = 308, header_checksum = 504;
+                 stop_kind = 272, stop_blades = 276, stop_rotation_deg = 280, stop_roundness = 288,
+                 stop_mask_hash = 296, spectral = 304, glass_catalogue_version = 308,
+                 header_checksum = 504;
 }  // namespace at
 static_assert(at::header_checksum + 8 == kHeaderBytes);
 
@@ -186,9 +186,8 @@ std::vector<ChunkEntry> plan_chunks(const CacheHeader& h) {
                 c.last = std::min(h.key.radial_bin_count, b + per);
                 c.sample_begin = 0;
                 c.sample_end = h.key.radial_bundle_size;
-                c.raw_bytes =
-                    std::uint64_t{c.last - c.first} * h.key.radial_bundle_size *
-                    record_bytes_of(h.key.layout);
+                c.raw_bytes = std::uint64_t{c.last - c.first} * h.key.radial_bundle_size *
+                              record_bytes_of(h.key.layout);
                 chunks.push_back(c);
             }
             break;
@@ -341,8 +340,8 @@ std::uint64_t checksum(std::span<const std::uint8_t> bytes) {
 }
 
 // Both directions go through a 32 x 16 byte tile: the 32 planes are a power-of-two stride
-// apart in typical chunks, and touching them one byte at a time thrashes the cache (measured:
-// 0.9 GB/s byte by byte, 2.4 GB/s through the tile).
+// apart in typical chunks, and touching them one byte at a time thrashes the cache (the tile's
+// speed-up is in docs/BENCHMARKS.md, the read path).
 namespace {
 constexpr std::size_t kTile = 16;
 }

@@ -27,6 +27,7 @@
 
 #include "common/cache/key.h"
 #include "common/camera/camera_ray.h"
+#include "common/camera/tiles.h"
 
 namespace lensbake::cache {
 
@@ -35,9 +36,9 @@ inline constexpr char kCacheMagic[8] = {'L', 'B', 'C', 'A', 'C', 'H', 'E', '\0'}
 inline constexpr std::uint32_t kCacheFormatVersion = 2;
 inline constexpr std::uint32_t kHeaderBytes = 512;
 inline constexpr std::uint32_t kIndexEntryBytes = 48;
-inline constexpr std::uint32_t kRecordBytes = 32;        // pixel layout (ray32)
-inline constexpr std::uint32_t kRadialRecordBytes = 40;  // radial layout (ray40)
-inline constexpr std::uint32_t kCacheTileSize = 16;  // = render/frame/renderer.h kTileSize
+inline constexpr std::uint32_t kRecordBytes = 32;                   // pixel layout (ray32)
+inline constexpr std::uint32_t kRadialRecordBytes = 40;             // radial layout (ray40)
+inline constexpr std::uint32_t kCacheTileSize = camera::kTileSize;  // a chunk: one image tile
 inline constexpr std::uint32_t kFirstPassSamples = 16;
 inline constexpr std::uint32_t kPassGrowth = 4;
 inline constexpr std::uint32_t kMaxChunkSamples = 256;  // pixel chunks: <= 2 MiB raw

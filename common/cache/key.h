@@ -1,5 +1,5 @@
 #pragma once
-// The lens cache's key: everything that changes the rays a cache holds (DESIGN.md, "The
+// The lens cache's key: everything that changes the rays a cache holds (docs/design.md, "The
 // cache"). Its hash names the file (caches/<lens-stem>-<layout>-<key hex>.lbc) and the fields
 // are written out in full in the file's header, so that a mismatch can say which field differs.
 //

@@ -1,6 +1,6 @@
 #pragma once
 // What every camera (realistic lens live, realistic lens from a cache, thin lens, pinhole)
-// hands the renderer: rays in CAMERA SPACE, which is lens space (DESIGN.md): millimetres,
+// hands the renderer: rays in CAMERA SPACE, which is lens space (docs/design.md): millimetres,
 // optical axis z, the lens's first vertex at z = 0, object space toward -z, the sensor plane at
 // z = sensor_z_mm > 0. The camera frame (camera_frame.h) maps camera space to scene space.
 

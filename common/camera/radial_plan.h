@@ -187,8 +187,8 @@ inline void radial_plan_rays(const LensSetup& setup, const RadialPlan& plan,
 // The same rays, for entry sources whose references stay valid for 16 calls (the live bundles):
 // the entries of a render's samples lie all over the bundles (100 MB), each a cache miss, so a
 // group of samples is looked up and prefetched first and used after, which keeps the misses in
-// flight together (measured: twice the rays per second with a circle, 4x with a hexagonal stop,
-// whose test otherwise leaves room for few of them in flight; docs/BENCHMARKS.md).
+// flight together, most of all with a polygonal stop, whose test otherwise leaves room for few
+// of them in flight (docs/BENCHMARKS.md).
 template <class EntrySource>
 inline void radial_plan_rays_prefetched(const LensSetup& setup, const RadialPlan& plan,
                                         const optics::ApertureShape& stop, std::uint64_t seed,

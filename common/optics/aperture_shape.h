@@ -1,7 +1,8 @@
 #pragma once
 // Shaped apertures: the diaphragm's transmission t(x, y) in [0, 1] on the (planar) stop, lens
-// space mm, origin on the axis (DESIGN.md). The shape lies inside the stop row's circle of radius
-// R = aperture / 2, which the tracer clips at as at every surface; t is the rest of the story.
+// space mm, origin on the axis (docs/design.md). The shape lies inside the stop row's circle of
+// radius R = aperture / 2, which the tracer clips at as at every surface; t is the rest of the
+// story.
 //
 // | shape   | t(x, y)                                                                        |
 // |---------|--------------------------------------------------------------------------------|

@@ -2,7 +2,7 @@
 // Lens layout diagrams: the meridional (y-z) section of a lens as a lens-design program plots
 // it, as SVG text (`bake diagram`).
 //
-// What is drawn, all in lens space (mm, DESIGN.md) and mapped to SVG pixels at the end:
+// What is drawn, all in lens space (mm, docs/design.md) and mapped to SVG pixels at the end:
 //  - every glass element (a surface with n_d > 1 behind it, and the next surface) with its two
 //    true surface profiles (spherical, conic or aspheric: sag_mm) cut at their clear apertures;
 //    when the two semi-apertures differ the smaller cap is continued by a flat ring out to the

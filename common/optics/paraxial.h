@@ -10,7 +10,7 @@
 //  - entrance and exit pupils (the stop's images through the surfaces in front of and behind
 //    it), f-number, focusing and magnification.
 //
-// Everything is in lens space (DESIGN.md): mm, first vertex at z = 0, +z toward the image.
+// Everything is in lens space (docs/design.md): mm, first vertex at z = 0, +z toward the image.
 // Angles u are paraxial slopes dy/dz (radians). Powers are in 1/mm.
 //
 // GaussianOptics fields (all z in lens space):

@@ -1,7 +1,7 @@
 #pragma once
 // A lens prescription: the surfaces of a sequential, rotationally symmetric lens.
 //
-// Lens space (fixed by DESIGN.md): optical axis z, units mm, surfaces listed object side ->
+// Lens space (fixed by docs/design.md): optical axis z, units mm, surfaces listed object side ->
 // image side, the FIRST surface's vertex at z = 0, later vertices at increasing z, object
 // space toward -z, sensor at +z. A radius > 0 puts the centre of curvature at +z of the
 // vertex; radius 0 is a plane.
@@ -45,8 +45,8 @@ struct Surface {
     double n_d = 1.0;           // refractive index (d line) of the medium BEHIND the surface
     double abbe_v_d = 0.0;      // Abbe number of that medium; 0 = not given
     double aperture_diameter_mm = 0.0;  // clear aperture
-    bool is_stop = false;       // the diaphragm row: planar, air behind (n_d == 1)
-    int line = 0;               // 1-based line in the lens file, for messages; 0 = built in code
+    bool is_stop = false;               // the diaphragm row: planar, air behind (n_d == 1)
+    int line = 0;  // 1-based line in the lens file, for messages; 0 = built in code
     // Asphere (docs/lens-format.md, `conic=`, `a4=` ... `a16=`): the sag is
     // z(r) = c r^2 / (1 + sqrt(1 - (1 + k) c^2 r^2)) + sum_i A_2i r^2i, c = 1 / radius. All zero
     // = the sphere (or plane) of the radius; paraxial optics sees the vertex curvature only.
@@ -60,9 +60,9 @@ struct Surface {
 };
 
 struct Prescription {
-    std::string name;         // human-readable design name (may be empty)
-    std::string source;       // where the data comes from (patent, book), as the file says
-    std::string path;         // the file it was read from; empty when built in code
+    std::string name;    // human-readable design name (may be empty)
+    std::string source;  // where the data comes from (patent, book), as the file says
+    std::string path;    // the file it was read from; empty when built in code
     double nominal_focal_length_mm = 0.0;  // as the file states it; 0 = not stated
     std::vector<Surface> surfaces;
     StopShape stop_shape;  // the diaphragm row's opening (a circle unless the row says otherwise)
@@ -74,7 +74,9 @@ inline double n_in_front(const Prescription& p, size_t i) {
 }
 
 // Index of refraction of the medium behind (image side of) surface i.
-inline double n_behind(const Prescription& p, size_t i) { return p.surfaces[i].n_d; }
+inline double n_behind(const Prescription& p, size_t i) {
+    return p.surfaces[i].n_d;
+}
 
 // z of surface i's vertex in lens space (first vertex at 0).
 double vertex_z_mm(const Prescription& p, size_t i);

@@ -447,8 +447,8 @@ TraceResult<Real> trace_to_image(const TraceLens<Real>& lens, LensRay<Real> ray,
 // become 512-bit code. The comparisons in hit_and_refract are the quiet ones (see there). The
 // "keep" loop is "x[l] = passing ? new : x[l]", which GCC turns into masked stores to the
 // stack; each masked store then stalls the next surface's loads of x (no store-to-load
-// forwarding from a masked store), which cost a fifth of the throughput (measured: 34 vs 44 M
-// rays/s on the 50 mm double Gauss). With store data races allowed GCC stores a blend
+// forwarding from a masked store), which cost much of the throughput (docs/BENCHMARKS.md, the
+// batched tracer's table). With store data races allowed GCC stores a blend
 // unconditionally instead. That is safe by construction: the arrays are locals of this call,
 // no other thread can see them. (Building this file with -fallow-store-data-races would do the
 // same; the attribute keeps the choice next to its reason.)
@@ -469,11 +469,11 @@ namespace {
 template <int N, bool kSpectral>
 [[gnu::noinline]] LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES void asphere_lanes(
     const TraceSurface<double>& s, double eta, double eta_sq, const double* __restrict eta_lane,
-    const double* __restrict eta_sq_lane, const double* __restrict ox,
-    const double* __restrict oy, const double* __restrict oz, const double* __restrict dx,
-    const double* __restrict dy, const double* __restrict dz, double* __restrict px,
-    double* __restrict py, double* __restrict pz, double* __restrict qx, double* __restrict qy,
-    double* __restrict qz, std::int64_t* __restrict reason) {
+    const double* __restrict eta_sq_lane, const double* __restrict ox, const double* __restrict oy,
+    const double* __restrict oz, const double* __restrict dx, const double* __restrict dy,
+    const double* __restrict dz, double* __restrict px, double* __restrict py,
+    double* __restrict pz, double* __restrict qx, double* __restrict qy, double* __restrict qz,
+    std::int64_t* __restrict reason) {
     alignas(64) double ozv[N], sigma[N], t[N], lo[N], hi[N], step[N], step_before[N];
     alignas(64) std::int64_t bracketed[N], searching[N], newton[N];
     for (int l = 0; l < N; ++l) {
@@ -515,8 +515,8 @@ template <int N, bool kSpectral>
     for (int l = 0; l < N; ++l) {
         const AsphereRoot<double> r = root_of(l, searching[l] != 0);
         const SurfaceHit<double> h =
-            asphere_finish(s, kSpectral ? eta_lane[l] : eta, kSpectral ? eta_sq_lane[l] : eta_sq,
-                           r, ox[l], oy[l], ozv[l], dx[l], dy[l], dz[l]);
+            asphere_finish(s, kSpectral ? eta_lane[l] : eta, kSpectral ? eta_sq_lane[l] : eta_sq, r,
+                           ox[l], oy[l], ozv[l], dx[l], dy[l], dz[l]);
         px[l] = h.px, py[l] = h.py, pz[l] = h.pz;
         qx[l] = h.dx, qy[l] = h.dy, qz[l] = h.dz;
         reason[l] = !h.hit         ? miss

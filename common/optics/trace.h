@@ -1,5 +1,5 @@
 #pragma once
-// Exact sequential ray trace through a lens prescription (DESIGN.md, "The lens model").
+// Exact sequential ray trace through a lens prescription (docs/design.md, "The lens model").
 //
 // Rays are in lens space (mm). trace_to_object() takes a ray that starts on the sensor side
 // and travels toward the object (dz < 0) and refracts it through every surface from the last
@@ -128,7 +128,7 @@ TraceResult<Real> trace_to_image(const TraceLens<Real>& lens, LensRay<Real> ray,
 
 // --- batched tracer ---------------------------------------------------------------------------
 // 32 lanes: four 512-bit vectors in flight hide the latency of each lane's chain of divisions
-// and square roots (16 lanes measured 15 % slower, 64 lanes 8 % slower; docs/BENCHMARKS.md).
+// and square roots (16 and 64 lanes measured slower: docs/BENCHMARKS.md).
 inline constexpr int kTraceBatch = 32;
 
 struct RayBatch {

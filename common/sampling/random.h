@@ -1,5 +1,5 @@
 #pragma once
-// Counter-based random numbers (DESIGN.md, determinism rule): every random decision is a pure
+// Counter-based random numbers (docs/design.md, determinism rule): every random decision is a pure
 // function of (seed, pixel, sample index, dimension), so the same seed gives the same image for
 // any thread count and live and cached rendering draw the same camera rays.
 //

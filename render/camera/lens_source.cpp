@@ -7,10 +7,10 @@
 
 #include <fmt/format.h>
 
+#include "common/camera/tiles.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
 #include "common/optics/trace.h"
-#include "render/frame/renderer.h"
 
 namespace lensbake::render {
 
@@ -37,8 +37,7 @@ std::string without_path(const std::string& error, const std::string& path) {
 // radial sources point at it). Only while no render runs.
 tl::expected<void, std::string> complete_lens(LensSource& s) {
     if (s.pupil_grids) return {};
-    if (auto grids = camera::add_pupil_grids(*s.live); !grids)
-        return tl::unexpected(grids.error());
+    if (auto grids = camera::add_pupil_grids(*s.live); !grids) return tl::unexpected(grids.error());
     s.pupil_grids = true;
     return {};
 }
@@ -98,23 +97,21 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
             const camera::RadialPlan p = camera::make_radial_plan(setup, spp);
             const double pitch_mm = std::max(setup.sensor_width_mm / setup.width,
                                              setup.sensor_height_mm / setup.height);
-            const double band_mm = 2.0 * std::sqrt(2.0) * kTileSize * pitch_mm;
+            const double band_mm = 2.0 * std::sqrt(2.0) * camera::kTileSize * pitch_mm;
             const auto bins = static_cast<std::size_t>(std::ceil(band_mm / p.bin_width_mm));
-            cached.memory_budget_bytes =
-                std::max<std::size_t>(cached.memory_budget_bytes,
-                                      std::min<std::size_t>(bins, p.bin_count) * p.bundle_size *
-                                          sizeof(camera::RadialEntry));
+            cached.memory_budget_bytes = std::max<std::size_t>(
+                cached.memory_budget_bytes, std::min<std::size_t>(bins, p.bin_count) *
+                                                p.bundle_size * sizeof(camera::RadialEntry));
         }
         s.cached_options = cached;
         const auto opened = std::make_shared<std::atomic<bool>>(false);
         if (!automatic && !fs::exists(options.cache, ec)) {
             s.cache_path = options.cache;
             s.cache_summary = "missing (live)";
-            s.notes.push_back(
-                fmt::format("lens cache: {} does not exist: tracing the lens live. To bake it: {}",
-                            options.cache,
-                            camera::suggested_bake_command(cached, *s.live, spp, seed, s.plan,
-                                                           options.cache)));
+            s.notes.push_back(fmt::format(
+                "lens cache: {} does not exist: tracing the lens live. To bake it: {}",
+                options.cache,
+                camera::suggested_bake_command(cached, *s.live, spp, seed, s.plan, options.cache)));
         } else {
             camera::LensCacheChoice choice =
                 camera::choose_lens_cache(options.cache, *s.live, spp, seed, s.plan,

@@ -6,9 +6,9 @@
 // radiance over all its samples, blocked ones (weight 0, no scene ray) included, summed in
 // sample order: the image is the same for any thread count.
 //
-// Samples are taken in passes (render/frame/adaptive.h): uniform rendering is one pass of spp samples;
-// adaptive rendering (RenderOptions::adaptive) takes the lens cache's passes, up to spp, and
-// between passes stops the pixels whose error estimate is below the target. Tiles with no live
+// Samples are taken in passes (render/frame/adaptive.h): uniform rendering is one pass of spp
+// samples; adaptive rendering (RenderOptions::adaptive) takes the lens cache's passes, up to spp,
+// and between passes stops the pixels whose error estimate is below the target. Tiles with no live
 // pixel are skipped.
 //
 // Spectral film (docs/spectral.md): when the camera's rays carry wavelengths (a dispersive lens
@@ -24,14 +24,15 @@
 
 #include <tl/expected.hpp>
 
+#include "common/camera/tiles.h"
 #include "common/image/image.h"
+#include "render/camera/scene_camera.h"
 #include "render/frame/adaptive.h"
 #include "render/scene/scene.h"
-#include "render/camera/scene_camera.h"
 
 namespace lensbake::render {
 
-inline constexpr int kTileSize = 16;
+using camera::kTileSize;           // common/camera/tiles.h: the cache's chunks are these tiles
 inline constexpr int kChunk = 16;  // camera samples per camera call and per Embree packet
 
 struct RenderOptions {

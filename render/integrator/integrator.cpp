@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "render/integrator/light_sampling.h"
 #include "render/volume/volume_integrator.h"
 
 namespace lensbake::render {
@@ -15,16 +16,6 @@ namespace {
 
 constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
-
-// An orthonormal basis around a unit n (Duff et al. 2017, "Building an orthonormal basis,
-// revisited").
-inline void basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float c = n.x * n.y * a;
-    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * c, -sign * n.x);
-    b = glm::vec3(c, sign + n.y * n.y * a, -n.y);
-}
 
 // Is the segment from a (offset) surface origin to a point on a light blocked? The ray stops a
 // light-side offset short of the target, so that the light's own surface never counts as an
@@ -105,25 +96,12 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 const float r2 = light.radius_m * light.radius_m;
                 if (dist2 <= r2) break;                           // inside the light
                 if (glm::dot(n_g, dc) <= -light.radius_m) break;  // wholly below the horizon
-                // uniform in the cone the sphere subtends: pdf = 1 / (2 pi (1 - cos_max))
-                const float dist = std::sqrt(dist2);
-                const glm::vec3 w = dc / dist;
-                const float sin2_max = r2 / dist2;
-                const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
-                const float one_minus_cos_max = sin2_max / (1.0f + cos_max);
-                const float cos_t = 1.0f - samples.uniform(d) * one_minus_cos_max;
-                const float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
-                const float phi = 2.0f * kPi * samples.uniform(d + 1);
-                glm::vec3 t, b;
-                basis(w, t, b);
-                const glm::vec3 wi =
-                    (std::cos(phi) * sin_t) * t + (std::sin(phi) * sin_t) * b + cos_t * w;
+                const SphereLightSample ls =
+                    sample_sphere_light(dc, dist2, r2, samples.uniform(d), samples.uniform(d + 1));
+                const glm::vec3& wi = ls.wi;
+                const float t_hit = ls.t_hit, one_minus_cos_max = ls.one_minus_cos_max;
                 const float cos_s = glm::dot(n_s, wi);
                 if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
-                // distance to the sphere's near side along wi
-                const float along = glm::dot(dc, wi);
-                const float off2 = std::max(0.0f, dist2 - along * along);
-                const float t_hit = along - std::sqrt(std::max(0.0f, r2 - off2));
                 ++rays;
                 if (segment_occluded(in, origin, p + wi * t_hit)) break;
                 if constexpr (kMedia) {

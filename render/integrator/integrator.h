@@ -11,8 +11,9 @@
 //    reflection rays per camera ray.
 // Nothing allocates per sample; the random numbers are SampleStream's (sample_stream.h).
 //
-// Participating media (render/volume/volume_integrator.h) live in radiance<true>; the renderer picks
-// radiance<false> once per render for a scene without volumes, which runs no medium code at all.
+// Participating media (render/volume/volume_integrator.h) live in radiance<true>; the renderer
+// picks radiance<false> once per render for a scene without volumes, which runs no medium code at
+// all.
 
 #include <algorithm>
 #include <cmath>
@@ -23,8 +24,8 @@
 #include <embree3/rtcore.h>
 #include <glm/vec3.hpp>
 
-#include "render/scene/embree_scene.h"
 #include "render/frame/sample_stream.h"
+#include "render/scene/embree_scene.h"
 #include "render/scene/scene.h"
 
 namespace lensbake::render {

@@ -1,6 +1,7 @@
 // volume/grid.h without OpenVDB: loads the OpenVDB module (volume/grid_module.h) on the first
 // read_volume_grid and forwards to it. The module is looked for beside the running executable,
-// then where the build put it (LENSBAKE_VDB_MODULE); it stays loaded until the process ends.
+// then in ../lib/lensbake/ (an install), then where the build put it (LENSBAKE_VDB_MODULE); it
+// stays loaded until the process ends.
 #include "render/volume/grid.h"
 
 #include <dlfcn.h>
@@ -32,7 +33,12 @@ const Module& load_module() {
         std::vector<fs::path> candidates;
         std::error_code ec;
         const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-        if (!ec) candidates.push_back(exe.parent_path() / kVdbModuleFile);
+        if (!ec) {
+            candidates.push_back(exe.parent_path() / kVdbModuleFile);
+            // an installed binary: <prefix>/bin/render, <prefix>/lib/lensbake/<module>
+            candidates.push_back(exe.parent_path().parent_path() / "lib" / "lensbake" /
+                                 kVdbModuleFile);
+        }
 #ifdef LENSBAKE_VDB_MODULE
         candidates.emplace_back(LENSBAKE_VDB_MODULE);
 #endif

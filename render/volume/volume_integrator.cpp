@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "render/integrator/light_sampling.h"
 #include "render/volume/phase_function.h"
 
 namespace lensbake::render {
@@ -74,25 +75,10 @@ glm::vec3 scattered_direct_light(const Integrator& in, const glm::vec3& p, const
                 const float dist2 = glm::dot(dc, dc);
                 const float r2 = light.radius_m * light.radius_m;
                 if (dist2 <= r2) break;  // inside the light
-                // uniform in the cone the sphere subtends: pdf = 1 / (2 pi (1 - cos_max))
-                const float dist = std::sqrt(dist2);
-                const glm::vec3 w = dc / dist;
-                const float sin2_max = r2 / dist2;
-                const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
-                const float one_minus_cos_max = sin2_max / (1.0f + cos_max);
-                const float cos_t = 1.0f - samples.uniform(dl) * one_minus_cos_max;
-                const float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
-                const float phi = 2.0f * kPi * samples.uniform(dl + 1);
-                const float sign = std::copysign(1.0f, w.z);
-                const float a = -1.0f / (sign + w.z);
-                const float b = w.x * w.y * a;
-                const glm::vec3 t(1.0f + sign * w.x * w.x * a, sign * b, -sign * w.x);
-                const glm::vec3 s(b, sign + w.y * w.y * a, -w.y);
-                const glm::vec3 wi =
-                    (std::cos(phi) * sin_t) * t + (std::sin(phi) * sin_t) * s + cos_t * w;
-                const float along = glm::dot(dc, wi);
-                const float off2 = std::max(0.0f, dist2 - along * along);
-                const float t_hit = along - std::sqrt(std::max(0.0f, r2 - off2));
+                const SphereLightSample ls = sample_sphere_light(dc, dist2, r2, samples.uniform(dl),
+                                                                 samples.uniform(dl + 1));
+                const glm::vec3& wi = ls.wi;
+                const float t_hit = ls.t_hit, one_minus_cos_max = ls.one_minus_cos_max;
                 const float tr =
                     visible_transmittance(in, p, p + wi * t_hit, samples, bounce, i, rays);
                 if (tr == 0.0f) break;

@@ -1,0 +1,54 @@
+#pragma once
+// Light sampling that the surface and the volume integrators share: the same directions for
+// the same random numbers, whichever integrator asks (render/integrator/integrator.cpp,
+// render/volume/volume_integrator.cpp).
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
+namespace lensbake::render {
+
+// An orthonormal basis around a unit n (Duff et al. 2017, "Building an orthonormal basis,
+// revisited").
+inline void basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
+    const float sign = std::copysign(1.0f, n.z);
+    const float a = -1.0f / (sign + n.z);
+    const float c = n.x * n.y * a;
+    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * c, -sign * n.x);
+    b = glm::vec3(c, sign + n.y * n.y * a, -n.y);
+}
+
+struct SphereLightSample {
+    glm::vec3 wi;             // unit direction toward the sphere
+    float t_hit;              // distance along wi to the sphere's near side
+    float one_minus_cos_max;  // the cone's solid angle is 2 pi (1 - cos_max)
+};
+
+// A direction uniform in the cone that a sphere light subtends from a point outside it:
+// pdf = 1 / (2 pi (1 - cos_max)). dc = centre - point, dist2 = |dc|^2 > r2 = radius^2.
+inline SphereLightSample sample_sphere_light(const glm::vec3& dc, float dist2, float r2, float u0,
+                                             float u1) {
+    constexpr float kPi = std::numbers::pi_v<float>;
+    const float dist = std::sqrt(dist2);
+    const glm::vec3 w = dc / dist;
+    const float sin2_max = r2 / dist2;
+    const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
+    SphereLightSample s;
+    s.one_minus_cos_max = sin2_max / (1.0f + cos_max);  // 1 - cos_max without cancellation
+    const float cos_t = 1.0f - u0 * s.one_minus_cos_max;
+    const float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
+    const float phi = 2.0f * kPi * u1;
+    glm::vec3 t, b;
+    basis(w, t, b);
+    s.wi = (std::cos(phi) * sin_t) * t + (std::sin(phi) * sin_t) * b + cos_t * w;
+    const float along = glm::dot(dc, s.wi);
+    const float off2 = std::max(0.0f, dist2 - along * along);
+    s.t_hit = along - std::sqrt(std::max(0.0f, r2 - off2));
+    return s;
+}
+
+}  // namespace lensbake::render

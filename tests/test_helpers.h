@@ -1,0 +1,54 @@
+#pragma once
+// Helpers the tests share:
+// - temp_dir_named: a scratch folder of the test process's own (/tmp/lensbake-NAME-PID), made on
+//   first use and removed when the process exits. One NAME per test executable.
+// - run_command: runs a shell command line, returns its exit status and its stdout + stderr.
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+namespace lensbake::testing {
+
+inline std::filesystem::path temp_dir_named(std::string_view name) {
+    struct TempDir {
+        std::filesystem::path path;
+        explicit TempDir(std::string_view n)
+            : path(std::filesystem::temp_directory_path() /
+                   fmt::format("lensbake-{}-{}", n, ::getpid())) {
+            std::filesystem::create_directories(path);
+        }
+        ~TempDir() {
+            std::error_code ec;
+            std::filesystem::remove_all(path, ec);
+        }
+    };
+    static const TempDir dir(name);
+    return dir.path;
+}
+
+struct CommandResult {
+    int exit_code = -1;  // -1: killed by a signal (a crash), or not run
+    std::string output;  // stdout and stderr together
+};
+
+// `command` through the shell, its stderr joined to its stdout.
+inline CommandResult run_command(const std::string& command) {
+    CommandResult r;
+    FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+    if (!pipe) return r;
+    char buf[512];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
+    const int status = pclose(pipe);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+}  // namespace lensbake::testing
