@@ -14,6 +14,7 @@
 
 #include "bake/commands.h"
 #include "common/cache/reader.h"
+#include "common/config/printable.h"
 
 namespace lensbake::bake {
 
@@ -40,7 +41,9 @@ int run_info(const InfoArgs& args) {
     row("format version", fmt::format("{}", h.format_version));
     row("layout", std::string(camera::to_string(k.layout)));
     row("key hash", fmt::format("{:016x}", h.key_hash));
-    row("lens", fmt::format("{} (content xxh64 {:016x})", k.lens_name, k.lens_content_hash));
+    // the name is the cache file's: escaped, so that no escape sequence reaches the terminal
+    row("lens", fmt::format("{} (content xxh64 {:016x})", config::printable(k.lens_name),
+                            k.lens_content_hash));
     row("sensor", fmt::format("{} x {} mm", k.sensor_width_mm, k.sensor_height_mm));
     if (k.layout == camera::SamplePlan::pixel)
         row("resolution", fmt::format("{} x {} px", k.width, k.height));

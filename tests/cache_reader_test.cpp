@@ -183,7 +183,8 @@ TEST_CASE("cache reader: each kind of bad file has its own message", "[cache]") 
 TEST_CASE("cache reader: a file that cannot be opened says so", "[cache]") {
     const auto r = cache::CacheReader::open((temp_dir() / "no-such.lbc").string());
     REQUIRE_FALSE(r);
-    CHECK(r.error().find("cannot open: No such file or directory") != std::string::npos);
+    CHECK(r.error().find("cannot open the lens cache: No such file or directory") !=
+          std::string::npos);
 }
 
 TEST_CASE("cache reader: a cache for another lens or focus is a key mismatch", "[cache]") {

@@ -365,7 +365,8 @@ TEST_CASE("lens_file: garbage and binary input fail cleanly", "[optics]") {
 TEST_CASE("lens_file: load_lens reports files it cannot read", "[optics]") {
     const auto missing = load_lens(data_dir + "no-such-lens.dat");
     REQUIRE_FALSE(missing);
-    CHECK(missing.error() == data_dir + "no-such-lens.dat: cannot open the file");
+    CHECK(missing.error() ==
+          data_dir + "no-such-lens.dat: cannot open the lens file: No such file or directory");
     const auto extension = load_lens(source_dir + "/CMakeLists.txt");
     REQUIRE_FALSE(extension);
     CHECK(extension.error().find("unknown lens file extension '.txt' (known: .dat, .lens)") !=

@@ -209,8 +209,10 @@ TEST_CASE("volumes: scenes without VDB volumes never load or initialise OpenVDB"
     CHECK_FALSE(openvdb_loaded());
     CHECK_FALSE(openvdb_initialized());
     CHECK_FALSE(module_mapped());
-    // the probes work: reading a VDB file (even one that is not there) loads and initialises it
-    CHECK_FALSE(read_volume_grid((temp_dir() / "none.vdb").string(), "density"));
+    // the probes work: reading a VDB file (even one that is not one) loads and initialises it
+    const auto not_vdb = temp_dir() / "not-a-grid.vdb";
+    std::ofstream(not_vdb) << "not a VDB file\n";
+    CHECK_FALSE(read_volume_grid(not_vdb.string(), "density"));
     CHECK(openvdb_loaded());
     CHECK(openvdb_initialized());
     CHECK(module_mapped());

@@ -3,16 +3,17 @@
 #include <bit>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <vector>
 
 #include <fmt/format.h>
 #include <xxhash.h>
 
 #include "common/cache/format.h"
+#include "common/config/input_file.h"
+#include "common/config/printable.h"
 #include "common/config/search_path.h"
 #include "common/optics/glass.h"
+#include "common/optics/lens_file.h"
 
 namespace lensbake::cache {
 
@@ -53,12 +54,10 @@ std::string stop_shape_text(const CacheKey& k) {
 tl::expected<CacheKey, std::string> make_cache_key(const camera::LiveLens& lens, int spp,
                                                    std::uint64_t seed, camera::SamplePlan layout) {
     const camera::LensSetup& s = lens.setup;
-    std::ifstream file(s.lens_path, std::ios::binary);
-    if (!file) return tl::unexpected(fmt::format("{}: cannot read the lens file", s.lens_path));
-    const std::string content((std::istreambuf_iterator<char>(file)),
-                              std::istreambuf_iterator<char>());
-    if (file.bad())
-        return tl::unexpected(fmt::format("{}: cannot read the lens file", s.lens_path));
+    const auto read =
+        config::read_input_file(s.lens_path, optics::max_lens_file_bytes, "lens file");
+    if (!read) return tl::unexpected(read.error());
+    const std::string& content = *read;
     if (spp <= 0)
         return tl::unexpected(fmt::format("samples per pixel must be positive, got {}", spp));
 
@@ -148,12 +147,14 @@ std::optional<std::string> key_mismatch(const CacheKey& c, const CacheKey& w) {
         return differ(fmt::format("the {} sample plan", camera::to_string(c.layout)),
                       fmt::format("the {} plan", camera::to_string(w.layout)));
     if (c.lens_content_hash != w.lens_content_hash) {
+        // names from files: escaped, so that no escape sequence reaches the terminal
         if (c.lens_name == w.lens_name)
             return fmt::format(
                 "cache is for another version of lens {} (content hash {}, the "
                 "camera's file has {}): the lens file changed since the bake",
-                c.lens_name, hex(c.lens_content_hash), hex(w.lens_content_hash));
-        return differ(fmt::format("lens {}", c.lens_name), fmt::format("lens {}", w.lens_name));
+                config::printable(c.lens_name), hex(c.lens_content_hash), hex(w.lens_content_hash));
+        return differ(fmt::format("lens {}", config::printable(c.lens_name)),
+                      fmt::format("lens {}", config::printable(w.lens_name)));
     }
     if (c.sensor_width_mm != w.sensor_width_mm || c.sensor_height_mm != w.sensor_height_mm)
         return differ(fmt::format("a {} x {} mm sensor", c.sensor_width_mm, c.sensor_height_mm),

@@ -14,6 +14,8 @@
 #include <fmt/format.h>
 #include <zstd.h>
 
+#include "common/config/input_file.h"
+
 namespace lensbake::cache {
 
 namespace {
@@ -112,12 +114,13 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
     };
     std::unique_ptr<CacheReader> r(new CacheReader);
     r->path_ = path;
-    r->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (r->fd_ < 0) return error(fmt::format("cannot open: {}", std::strerror(errno)));
+    // a FIFO or a device is refused before a byte is read (it could block, or never end)
+    auto fd = config::open_regular_file(path, "lens cache");
+    if (!fd) return tl::unexpected(fd.error());
+    r->fd_ = *fd;
     struct stat st {};
     if (::fstat(r->fd_, &st) != 0)
         return error(fmt::format("cannot stat: {}", std::strerror(errno)));
-    if (!S_ISREG(st.st_mode)) return error("not a regular file");
     const std::uint64_t size = static_cast<std::uint64_t>(st.st_size);
     if (size == 0) return error("empty file (0 bytes): not a lens cache");
 

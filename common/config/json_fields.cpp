@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include <fmt/format.h>
 
+#include "common/config/input_file.h"
+#include "common/config/printable.h"
 #include "common/config/search_path.h"
 #include "common/config/suggest.h"
 
@@ -35,6 +35,77 @@ bool is_finite_number(const json& v) {
     return v.is_number() && std::isfinite(v.get<double>());
 }
 
+// Finds where parsing stops and the key path it stopped in: nlohmann's DOM parser throws
+// out_of_range (406, a number like 1e999 that overflows a double) without a position, but its
+// SAX interface reports one. Run only after the DOM parse failed so.
+class ErrorLocator final : public json::json_sax_t {
+public:
+    std::size_t byte = 0;
+    std::string token;
+    std::string key_path() const {
+        std::string path;
+        for (const Level& level : levels_) {
+            if (level.array)
+                path += fmt::format("[{}]", level.index);
+            else if (!level.key.empty())
+                path += (path.empty() ? "" : ".") + level.key;
+        }
+        return path;
+    }
+
+    bool null() override { return value(); }
+    bool boolean(bool) override { return value(); }
+    bool number_integer(number_integer_t) override { return value(); }
+    bool number_unsigned(number_unsigned_t) override { return value(); }
+    bool number_float(number_float_t, const string_t&) override { return value(); }
+    bool string(string_t&) override { return value(); }
+    bool binary(binary_t&) override { return value(); }
+    bool start_object(std::size_t) override {
+        begin_value();
+        levels_.push_back({false, -1, {}});
+        return true;
+    }
+    bool key(string_t& key) override {
+        levels_.back().key = key;
+        return true;
+    }
+    bool end_object() override {
+        levels_.pop_back();
+        return true;
+    }
+    bool start_array(std::size_t) override {
+        begin_value();
+        levels_.push_back({true, -1, {}});
+        return true;
+    }
+    bool end_array() override {
+        levels_.pop_back();
+        return true;
+    }
+    bool parse_error(std::size_t position, const std::string& last_token,
+                     const nlohmann::detail::exception&) override {
+        byte = position;
+        token = last_token;
+        begin_value();  // the value that failed is the next element of an array
+        return false;
+    }
+
+private:
+    struct Level {
+        bool array = false;
+        long index = -1;
+        std::string key;
+    };
+    std::vector<Level> levels_;
+    bool value() {
+        begin_value();
+        return true;
+    }
+    void begin_value() {
+        if (!levels_.empty() && levels_.back().array) ++levels_.back().index;
+    }
+};
+
 }  // namespace
 
 // --- parsing ------------------------------------------------------------------------------------
@@ -60,7 +131,8 @@ tl::expected<json, std::string> parse_json(std::string_view text, std::string_vi
     try {
         json value = json::parse(text.begin(), text.end(), check);
         if (!duplicate.empty())
-            return tl::unexpected(fmt::format("{}: duplicate key \"{}\"", file, duplicate));
+            return tl::unexpected(
+                fmt::format("{}: duplicate key \"{}\"", file, printable(duplicate)));
         return value;
     } catch (const json::parse_error& e) {
         const auto [line, col] = line_col(text, e.byte > 0 ? e.byte - 1 : 0);
@@ -68,16 +140,27 @@ tl::expected<json, std::string> parse_json(std::string_view text, std::string_vi
         std::string what = e.what();
         const size_t colon = what.find(": ");
         if (colon != std::string::npos) what = what.substr(colon + 2);
-        return tl::unexpected(fmt::format("{}:{}:{}: {}", file, line, col, what));
+        return tl::unexpected(fmt::format("{}:{}:{}: {}", file, line, col, printable(what)));
+    } catch (const json::out_of_range&) {
+        // 406: a number that overflows a double (1e999); name where it is and its key
+        ErrorLocator locate;
+        json::sax_parse(text.begin(), text.end(), &locate);
+        const size_t start =
+            locate.byte >= locate.token.size() ? locate.byte - locate.token.size() : locate.byte;
+        const auto [line, col] = line_col(text, start);
+        const std::string key = locate.key_path();
+        return tl::unexpected(fmt::format("{}:{}:{}: {}{}number out of range: {}", file, line, col,
+                                          printable(key), key.empty() ? "" : ": ",
+                                          printable(locate.token)));
+    } catch (const json::exception& e) {
+        return tl::unexpected(fmt::format("{}: {}", file, printable(e.what())));
     }
 }
 
 tl::expected<json, std::string> load_json(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return tl::unexpected(fmt::format("{}: cannot open the scene file", path));
-    std::ostringstream text;
-    text << in.rdbuf();
-    return parse_json(text.str(), path);
+    const auto text = read_input_file(path, kMaxSceneFileBytes, "scene file");
+    if (!text) return tl::unexpected(text.error());
+    return parse_json(*text, path);
 }
 
 std::string describe_json(const json& value) {
@@ -85,9 +168,10 @@ std::string describe_json(const json& value) {
     if (value.is_boolean()) return value.get<bool>() ? "true" : "false";
     if (value.is_array()) return "an array";
     if (value.is_object()) return "an object";
-    std::string text = value.dump();
+    // dump() escapes C0 controls in strings; printable() the rest (C1 controls)
+    std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
     if (text.size() > 40) text = text.substr(0, 37) + "...";
-    return text;
+    return printable(text);
 }
 
 std::string scene_folder(const std::string& scene_file) {
@@ -97,6 +181,24 @@ std::string scene_folder(const std::string& scene_file) {
 
 std::string resolve_scene_path(const std::string& path, const std::string& scene_dir) {
     return resolve_data_path(path, scene_dir);
+}
+
+std::string number_text(double value) {
+    std::string text = fmt::format("{:g}", value);
+    // 1e+06 -> 1e6, 1e-06 -> 1e-6
+    if (const size_t e = text.find('e'); e != std::string::npos) {
+        std::string exponent = text.substr(e + 1);
+        const bool negative = !exponent.empty() && exponent[0] == '-';
+        if (!exponent.empty() && (exponent[0] == '+' || exponent[0] == '-')) exponent.erase(0, 1);
+        while (exponent.size() > 1 && exponent[0] == '0') exponent.erase(0, 1);
+        text = text.substr(0, e + 1) + (negative ? "-" : "") + exponent;
+    }
+    return text;
+}
+
+std::string range_text(const Range& range) {
+    return fmt::format("{}{}, {}]{}{}", range.lo_open ? "(" : "[", number_text(range.lo),
+                       number_text(range.hi), range.unit.empty() ? "" : " ", range.unit);
 }
 
 // --- JsonFields ---------------------------------------------------------------------------------
@@ -111,9 +213,10 @@ JsonFields::JsonFields(const json& value, std::string file, std::string path)
 }
 
 std::string JsonFields::key_path(std::string_view key) const {
-    if (path_.empty()) return std::string(key);
+    // keys come from the file: escaped, so that no escape sequence reaches the terminal
+    if (path_.empty()) return printable(key);
     if (key.empty()) return path_;
-    return fmt::format("{}.{}", path_, key);
+    return fmt::format("{}.{}", path_, printable(key));
 }
 
 void JsonFields::fail(std::string_view key, std::string_view message) {
@@ -179,6 +282,34 @@ double JsonFields::fraction(std::string_view key, double fallback) {
         return fallback;
     }
     return v->get<double>();
+}
+
+double JsonFields::number_in(std::string_view key, double fallback, const Range& range) {
+    const json* v = get(key);
+    if (!v) return fallback;
+    if (!is_finite_number(*v) || !range.contains(v->get<double>())) {
+        fail(key,
+             fmt::format("expected a number in {}, got {}", range_text(range), describe_json(*v)));
+        return fallback;
+    }
+    return v->get<double>();
+}
+
+std::optional<double> JsonFields::optional_number_in(std::string_view key, const Range& range) {
+    if (!has(key)) {
+        get(key);
+        return std::nullopt;
+    }
+    return number_in(key, range.hi, range);
+}
+
+double JsonFields::required_number_in(std::string_view key, const Range& range) {
+    if (!has(key)) {
+        get(key);
+        fail_missing(key, fmt::format("missing (expected a number in {})", range_text(range)));
+        return range.hi;
+    }
+    return number_in(key, range.hi, range);
 }
 
 int JsonFields::integer(std::string_view key, int fallback, int min, int max) {
@@ -263,6 +394,33 @@ glm::dvec3 JsonFields::required_vec3(std::string_view key) {
     return vec3(key, glm::dvec3(0.0));
 }
 
+glm::dvec3 JsonFields::vec3_within(std::string_view key, glm::dvec3 fallback, double max_abs,
+                                   std::string_view unit) {
+    const json* v = get(key);
+    if (!v) return fallback;
+    const auto within = [&](const json& c) {
+        return is_finite_number(c) && std::abs(c.get<double>()) <= max_abs;
+    };
+    if (!v->is_array() || v->size() != 3 || !within((*v)[0]) || !within((*v)[1]) ||
+        !within((*v)[2])) {
+        fail(key, fmt::format("expected [x, y, z] with |x|, |y|, |z| <= {}{}{}, got {}",
+                              number_text(max_abs), unit.empty() ? "" : " ", unit,
+                              v->is_array() ? printable(v->dump()) : describe_json(*v)));
+        return fallback;
+    }
+    return {(*v)[0].get<double>(), (*v)[1].get<double>(), (*v)[2].get<double>()};
+}
+
+glm::dvec3 JsonFields::required_vec3_within(std::string_view key, double max_abs,
+                                            std::string_view unit) {
+    if (!has(key)) {
+        get(key);
+        fail_missing(key, "missing (expected [x, y, z])");
+        return glm::dvec3(0.0);
+    }
+    return vec3_within(key, glm::dvec3(0.0), max_abs, unit);
+}
+
 glm::dvec3 JsonFields::color(std::string_view key, glm::dvec3 fallback, double max) {
     const json* v = get(key);
     if (!v) return fallback;
@@ -270,13 +428,13 @@ glm::dvec3 JsonFields::color(std::string_view key, glm::dvec3 fallback, double m
         return is_finite_number(c) && c.get<double>() >= 0.0 && c.get<double>() <= max;
     };
     const std::string range =
-        std::isinf(max) ? std::string("non-negative") : fmt::format("in [0, {}]", max);
+        std::isinf(max) ? std::string("non-negative") : fmt::format("in [0, {}]", number_text(max));
     if (in_range(*v)) return glm::dvec3(v->get<double>());
     if (v->is_array() && v->size() == 3 && in_range((*v)[0]) && in_range((*v)[1]) &&
         in_range((*v)[2]))
         return {(*v)[0].get<double>(), (*v)[1].get<double>(), (*v)[2].get<double>()};
     fail(key, fmt::format("expected a colour: one number or [r, g, b], {}, got {}", range,
-                          v->is_array() ? v->dump() : describe_json(*v)));
+                          v->is_array() ? printable(v->dump()) : describe_json(*v)));
     return fallback;
 }
 
@@ -297,7 +455,7 @@ std::string JsonFields::required_file(std::string_view key, const std::string& s
     }
     std::string resolved = resolve_scene_path(path, scene_dir);
     if (resolved.empty())
-        fail(key, fmt::format("file not found: \"{}\" (looked in {})", path,
+        fail(key, fmt::format("file not found: \"{}\" (looked in {})", printable(path),
                               describe_search_path(scene_dir)));
     return resolved;
 }

@@ -31,6 +31,19 @@ tl::expected<nlohmann::json, std::string> load_json(const std::string& path);
 // "an object", "null", "true"/"false".
 std::string describe_json(const nlohmann::json& value);
 
+// A closed interval [lo, hi] (or (lo, hi] when lo_open) for messages and checks; `unit` follows
+// it in messages ("expected a number in (0, 1e6] m, got 1e+300").
+struct Range {
+    double lo = 0.0;
+    double hi = 0.0;
+    bool lo_open = false;
+    std::string_view unit;
+    bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && v <= hi; }
+};
+// "[1e-6, 1e6] m", "(0, 1e6] m"; numbers as %g without "+" and leading zeros in the exponent.
+std::string range_text(const Range& range);
+std::string number_text(double value);
+
 // Reads one JSON object. Every accessor marks its key as known; the first problem is kept and
 // later reads return their defaults. finish() reports that problem, or keys nobody asked for
 // (misspelt keys) with the closest known key; those come first when the problem is a missing
@@ -48,6 +61,10 @@ public:
     std::optional<double> optional_positive(std::string_view key);
     double required_positive(std::string_view key);
     double fraction(std::string_view key, double fallback);  // in [0, 1]
+    // A number within `range`.
+    double number_in(std::string_view key, double fallback, const Range& range);
+    std::optional<double> optional_number_in(std::string_view key, const Range& range);
+    double required_number_in(std::string_view key, const Range& range);
     int integer(std::string_view key, int fallback, int min, int max);
     std::uint64_t unsigned_integer(std::string_view key, std::uint64_t fallback);
     std::string string(std::string_view key, std::string_view fallback);
@@ -68,6 +85,10 @@ public:
     }
     glm::dvec3 vec3(std::string_view key, glm::dvec3 fallback);
     glm::dvec3 required_vec3(std::string_view key);
+    // [x, y, z] with every |component| <= max_abs (`unit` in messages).
+    glm::dvec3 vec3_within(std::string_view key, glm::dvec3 fallback, double max_abs,
+                           std::string_view unit);
+    glm::dvec3 required_vec3_within(std::string_view key, double max_abs, std::string_view unit);
     // A colour: one number (grey) or [r, g, b]; every component in [0, max].
     glm::dvec3 color(std::string_view key, glm::dvec3 fallback, double max);
     glm::dvec3 required_color(std::string_view key, double max);

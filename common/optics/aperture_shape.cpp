@@ -6,11 +6,13 @@
 #include <cmath>
 #include <csetjmp>
 #include <cstring>
-#include <fstream>
 #include <numbers>
+#include <span>
 
 #include <fmt/format.h>
 #include <xxhash.h>
+
+#include "common/config/input_file.h"
 
 namespace lensbake::optics {
 
@@ -135,16 +137,12 @@ tl::expected<std::shared_ptr<const ApertureMask>, std::string> load_aperture_mas
     const auto fail = [&](std::string_view message) {
         return Error(fmt::format("{}: {}", path, message));
     };
-    std::ifstream file(path, std::ios::binary | std::ios::ate);
-    if (!file) return fail("cannot open the mask file");
-    const std::streamoff size = file.tellg();
-    if (size < 0) return fail("cannot read the mask file");
-    if (static_cast<std::uint64_t>(size) > kMaxMaskFileBytes)
-        return fail(fmt::format("the mask file is larger than {} bytes", kMaxMaskFileBytes));
-    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
-    file.seekg(0);
-    file.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    if (!file) return fail("cannot read the mask file");
+    // a regular file of at most kMaxMaskFileBytes (a FIFO or a device is refused unread)
+    const auto read = config::read_input_file(path, kMaxMaskFileBytes, "mask file");
+    if (!read) return Error(read.error());
+    const std::string_view bytes_text = *read;
+    const std::span<const std::uint8_t> bytes(
+        reinterpret_cast<const std::uint8_t*>(bytes_text.data()), bytes_text.size());
     if (bytes.size() < 8 || png_sig_cmp(bytes.data(), 0, 8) != 0)
         return fail("not a PNG file (a mask is a greyscale PNG image)");
 

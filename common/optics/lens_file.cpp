@@ -6,13 +6,13 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <system_error>
 #include <vector>
 
 #include <fmt/format.h>
 
+#include "common/config/input_file.h"
 #include "common/optics/aperture_shape.h"
 #include "common/optics/glass.h"
 
@@ -780,14 +780,10 @@ tl::expected<Prescription, std::string> load_lens(const std::string& path) {
         return Error(fmt::format("{}: unknown lens file extension '{}' (known: .dat, .lens)", path,
                                  extension));
     }
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return Error(fmt::format("{}: cannot open the file", path));
-    // read at most one byte past the limit: parse_lens rejects anything larger
-    std::string text(max_lens_file_bytes + 1, '\0');
-    in.read(text.data(), static_cast<std::streamsize>(text.size()));
-    if (in.bad()) return Error(fmt::format("{}: cannot read the file", path));
-    text.resize(static_cast<size_t>(in.gcount()));
-    return parse_lens(text, format, path);
+    // a regular file of at most max_lens_file_bytes (a FIFO or a device is refused unread)
+    const auto text = config::read_input_file(path, max_lens_file_bytes, "lens file");
+    if (!text) return Error(text.error());
+    return parse_lens(*text, format, path);
 }
 
 }  // namespace lensbake::optics

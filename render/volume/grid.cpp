@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 
+#include "common/config/input_file.h"
 #include "render/volume/grid_module.h"
 
 namespace lensbake::render {
@@ -79,6 +80,10 @@ const Module& load_module() {
 
 tl::expected<std::shared_ptr<const VolumeGrid>, VdbError> read_volume_grid(
     const std::string& path, const std::string& grid_name) {
+    // OpenVDB opens the file by name: a FIFO or a device is refused here, before it can block
+    if (auto checked = config::check_input_file(path, config::kMaxVolumeFileBytes, "volume file");
+        !checked)
+        return tl::unexpected(VdbError{VdbProblem::file, checked.error()});
     const Module& m = load_module();
     if (!m.api)
         return tl::unexpected(VdbError{VdbProblem::file, fmt::format("{}: {}", path, m.error)});
