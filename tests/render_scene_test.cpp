@@ -226,6 +226,6 @@ TEST_CASE("mesh: OBJ normals are used, splitting vertices where they differ", "[
 TEST_CASE("mesh: broken OBJ files are errors", "[render]") {
     CHECK_THAT(load_obj(write_file("empty.obj", "# nothing\n")).error(), Contains("no triangles"));
     CHECK_THAT(load_obj(write_file("range.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n")).error(),
-               Contains("out of range"));
+               Contains("range.obj:3: face vertex 3: refers to vertex 7 (the file has 2)"));
     CHECK_FALSE(load_obj((temp_dir() / "missing.obj").string()));
 }

@@ -1,8 +1,15 @@
 #pragma once
-// Triangle meshes from Wavefront OBJ files (tinyobjloader): one position and one normal per
-// vertex. Faces are triangulated; OBJ normals are used when every face has them (vertices are
-// split where a position carries different normals), otherwise vertex normals are the
-// area-weighted sum of the adjacent faces' normals.
+// Triangle meshes from Wavefront OBJ files: one position and one normal per vertex. OBJ normals
+// are used when every face has them (vertices are split where a position carries different
+// normals), otherwise vertex normals are the area-weighted sum of the adjacent faces' normals.
+//
+// What is read (docs/scene-format.md, "Meshes"): `v x y z` (also `v x y z w` and `v x y z r g b`),
+// `vn x y z`, `vt` (checked, unused) and `f` with `v`, `v/vt`, `v//vn` or `v/vt/vn` corners;
+// other statements (o, g, s, usemtl, mtllib, l, p ...) carry no triangles and are skipped, and
+// no other file is opened. Every number must be a finite float and every index name an element
+// of the file; the first problem is an error "file:line: ...". Faces are triangulated in linear
+// time when convex (a fan; quads along their shorter diagonal); a face that is not convex is
+// ear-clipped (quadratic) up to kMaxConcaveFaceVertices vertices and refused above.
 
 #include <cstdint>
 #include <string>
@@ -13,6 +20,9 @@
 
 namespace lensbake::render {
 
+// The most vertices of a face that is not convex (ear clipping is quadratic or worse).
+inline constexpr std::uint32_t kMaxConcaveFaceVertices = 256;
+
 struct TriangleMesh {
     std::string path;
     std::vector<glm::vec3> positions;
@@ -21,7 +31,9 @@ struct TriangleMesh {
     bool normals_from_file = false;
 };
 
-// Errors: "path: message" (unreadable file, OBJ syntax, no triangles, indices out of range).
+// Errors: "path: message" (unreadable, not a regular file, over config::kMaxMeshFileBytes, no
+// triangles) or "path:line: message" (a malformed statement, an index out of range, a face that
+// cannot be triangulated).
 tl::expected<TriangleMesh, std::string> load_obj(const std::string& path);
 
 // Area-weighted vertex normals: the sum of cross(e1, e2) of the faces around each vertex.

@@ -1,0 +1,253 @@
+// OBJ files that are not what they claim (render/scene/mesh.h): every malformed number or index
+// is an error with file:line, never a 0 or a skipped face; faces of any size are triangulated in
+// linear time when convex; only regular files are read.
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+
+#include <fmt/format.h>
+#include <catch2/catch.hpp>
+#include <glm/geometric.hpp>
+#include <glm/vec2.hpp>
+
+#include "render/scene/mesh.h"
+#include "tests/fifo.h"
+#include "tests/temp_dir.h"
+
+using namespace lensbake::render;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temp_dir() {
+    return lensbake::testing::temp_dir_named("render-mesh");
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+    const fs::path p = temp_dir() / name;
+    std::ofstream(p, std::ios::binary) << text;
+    return p.string();
+}
+
+std::string error_of(const std::string& text) {
+    const std::string path = write_file("bad.obj", text);
+    const auto m = load_obj(path);
+    return m ? std::string("(loaded)") : m.error();
+}
+
+// Twice the summed triangle area projected on z (signed: counterclockwise > 0).
+double area_z(const TriangleMesh& m) {
+    double sum = 0.0;
+    for (const glm::uvec3& t : m.triangles) {
+        const glm::dvec3 a(m.positions[t.x]), b(m.positions[t.y]), c(m.positions[t.z]);
+        sum += glm::cross(b - a, c - a).z;
+    }
+    return sum;
+}
+
+// A regular polygon of n vertices in the xy plane (radius 1), counterclockwise, one face.
+std::string polygon_obj(int n) {
+    std::string text;
+    text.reserve(static_cast<std::size_t>(n) * 40);
+    for (int i = 0; i < n; ++i) {
+        const double phi = 2.0 * std::numbers::pi * i / n;
+        text += fmt::format("v {:.9f} {:.9f} 0\n", std::cos(phi), std::sin(phi));
+    }
+    text += "f";
+    for (int i = 1; i <= n; ++i) text += fmt::format(" {}", i);
+    return text + "\n";
+}
+
+}  // namespace
+
+TEST_CASE("mesh: malformed statements are errors with file:line", "[render]") {
+    struct Case {
+        const char* text;
+        const char* error;
+    };
+    const Case c = GENERATE(
+        Case{"v 0 0 0\nv 1 abc 0\nv 0 1 0\nf 1 2 3\n",
+             "bad.obj:2: vertex field 2: 'abc' is not a finite number"},
+        Case{"v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "bad.obj:2: a vertex (v) needs x y z, got 2"},
+        Case{"v 0 0 0\nv 1 0 0 1 1\n", "bad.obj:2: a vertex (v) needs x y z, got 5 fields"},
+        Case{"v 0 0 nan\n", "bad.obj:1: vertex field 3: 'nan' is not a finite number"},
+        Case{"v 0 0 1e39\n", "bad.obj:1: vertex field 3: '1e39' is not a finite number"},
+        Case{"v 0 0 0x10\n", "bad.obj:1: vertex field 3: '0x10' is not a finite number"},
+        Case{"v 0 0 0\nvn 0 0\n", "bad.obj:2: a normal (vn) needs x y z, got 2 fields"},
+        Case{"v 0 0 0\nvt 0.5 x\n", "bad.obj:2: texture coordinate field 2: 'x' is not a finite"},
+        Case{"v 0 0 0\nv 1 0 0\nf 1 2\n", "bad.obj:3: a face (f) needs at least 3 vertices, got 2"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n",
+             "bad.obj:4: face vertex 3: refers to vertex 7 (the file has 3)"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 2147483648000\n",
+             "bad.obj:4: face vertex 3: refers to vertex 2147483648000 (the file has 3)"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999999\n",
+             "bad.obj:4: face vertex 3: '99999999999999999999999' has no integer vertex index"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n",
+             "bad.obj:4: face vertex 3: '0' refers to "
+             "vertex 0"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n",
+             "bad.obj:4: face vertex 3: '-4' refers to "
+             "vertex -4 (3 defined so far"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n",
+             "bad.obj:4: face vertex 3: 'x' has no integer vertex index"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3.5\n",
+             "bad.obj:4: face vertex 3: '3.5' has no integer vertex index"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//2\n",
+             "bad.obj:5: face vertex 3: '3//2' refers to normal 2 (1 defined)"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n",
+             "bad.obj:4: face vertex 1: '1/1' refers to texture coordinate 1 (0 defined)"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/// 2 3\n", "bad.obj:4: face vertex 1: '1///' is not"},
+        Case{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \x1b[2J\n",
+             "bad.obj:4: face vertex 3: '\\x1b[2J' has no integer vertex index"},
+        Case{"# only a comment\nv 1 2 3\n", "bad.obj: no triangles"});
+    CAPTURE(c.text);
+    CHECK_THAT(error_of(c.text), Contains(std::string(temp_dir() / c.error)));
+}
+
+TEST_CASE("mesh: what OBJ files really contain still loads", "[render]") {
+    // comments, CRLF, tabs, groups, materials (the MTL file is never opened), lines, points,
+    // vertex colours and w, relative indices, faces listed before their vertices, v/vt/vn
+    const std::string text =
+        "# exported\r\nmtllib /dev/zero\r\no thing\r\ng part\r\nusemtl red\r\ns 1\r\n"
+        "f 1 2 3 # before its vertices\r\n"
+        "v 0 0 0\r\nv\t1 0 0 1.0\r\nv 0 1 0 0.5 0.5 0.5\r\nv +1 1 0\r\n"
+        "vt 0 0\nvt 1 0 0\nvn 0 0 1\n"
+        "f -4 -3 -1\nf 1/1 2/2 4\nl 1 2\np 3\nf 1/1/1 2/2/1 3/2/1\n";
+    const auto m = load_obj(write_file("real.obj", text));
+    REQUIRE(m);
+    CHECK(m->positions.size() == 4);
+    CHECK(m->positions[3] == glm::vec3(1, 1, 0));
+    CHECK(m->triangles.size() == 4);
+    CHECK_FALSE(m->normals_from_file);  // not every face has normals
+}
+
+TEST_CASE("mesh: faces of n vertices triangulate into n - 2 triangles of the same area",
+          "[render]") {
+    const int n = GENERATE(3, 4, 5, 6, 17, 1000);
+    CAPTURE(n);
+    const auto m = load_obj(write_file(fmt::format("poly{}.obj", n), polygon_obj(n)));
+    REQUIRE(m);
+    CHECK(m->triangles.size() == static_cast<std::size_t>(n - 2));
+    const double exact = n * std::sin(2.0 * std::numbers::pi / n);  // twice the polygon's area
+    CHECK(area_z(*m) == Approx(exact).epsilon(1e-5));
+}
+
+TEST_CASE("mesh: a quad splits along its shorter diagonal", "[render]") {
+    // a kite: the diagonal 1-3 (length 1) is shorter than 0-2 (length 3)
+    const auto m = load_obj(write_file("kite.obj",
+                                       "v 0 0 0\nv 1 0.5 0\nv 3 0 0\nv 1 -0.5 0\n"
+                                       "f 1 4 3 2\n"));
+    REQUIRE(m);
+    REQUIRE(m->triangles.size() == 2);
+    for (const glm::uvec3& t : m->triangles) {  // both triangles hold vertices 2 and 4
+        const auto has = [&](unsigned v) { return t.x == v || t.y == v || t.z == v; };
+        CHECK((has(1) && has(3)));
+    }
+}
+
+TEST_CASE("mesh: a concave face is ear-clipped, not fanned", "[render]") {
+    // an L of six vertices (area 3): a fan from vertex 1 would cover the notch
+    const std::string l = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\n";
+    const std::string order = GENERATE(std::string("f 1 2 3 4 5 6\n"),
+                                       std::string("f 4 5 6 1 2 3\n"),   // starts at the notch
+                                       std::string("f 6 5 4 3 2 1\n"));  // clockwise
+    CAPTURE(order);
+    const auto m = load_obj(write_file("l.obj", l + order));
+    REQUIRE(m);
+    CHECK(m->triangles.size() == 4);
+    CHECK(std::abs(area_z(*m)) == Approx(2.0 * 3.0));
+    for (const glm::uvec3& t : m->triangles) {  // no triangle covers the notch's point (1.5, 1.5)
+        const glm::vec2 a(m->positions[t.x]), b(m->positions[t.y]), c(m->positions[t.z]);
+        const glm::vec2 p(1.5f, 1.5f);
+        const auto side = [&](glm::vec2 u, glm::vec2 v) {
+            return (v.x - u.x) * (p.y - u.y) - (v.y - u.y) * (p.x - u.x);
+        };
+        const float s0 = side(a, b), s1 = side(b, c), s2 = side(c, a);
+        CHECK_FALSE(((s0 > 0 && s1 > 0 && s2 > 0) || (s0 < 0 && s1 < 0 && s2 < 0)));
+    }
+}
+
+TEST_CASE("mesh: a face of 200000 vertices loads in well under a second", "[render]") {
+    const int n = 200000;
+    const std::string path = write_file("huge-face.obj", polygon_obj(n));
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto m = load_obj(path);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    REQUIRE(m);
+    CHECK(m->triangles.size() == static_cast<std::size_t>(n - 2));
+    CHECK(seconds < 1.0);
+}
+
+TEST_CASE("mesh: a large face that is not convex is refused, quickly", "[render]") {
+    // a star: alternate radii 1 and 0.5
+    const int n = 2 * (kMaxConcaveFaceVertices + 1);
+    std::string text;
+    for (int i = 0; i < n; ++i) {
+        const double phi = 2.0 * std::numbers::pi * i / n, r = i % 2 ? 0.5 : 1.0;
+        text += fmt::format("v {} {} 0\n", r * std::cos(phi), r * std::sin(phi));
+    }
+    text += "f";
+    for (int i = 1; i <= n; ++i) text += fmt::format(" {}", i);
+    const auto m = load_obj(write_file("star.obj", text + "\n"));
+    REQUIRE_FALSE(m);
+    CHECK_THAT(m.error(),
+               Contains(fmt::format("star.obj:{}: a face of {} vertices that is not convex (at "
+                                    "most {} are triangulated",
+                                    n + 1, n, kMaxConcaveFaceVertices)));
+    // a star of kMaxConcaveFaceVertices vertices is ear-clipped
+    std::string small;
+    const int k = static_cast<int>(kMaxConcaveFaceVertices);
+    for (int i = 0; i < k; ++i) {
+        const double phi = 2.0 * std::numbers::pi * i / k, r = i % 2 ? 0.5 : 1.0;
+        small += fmt::format("v {} {} 0\n", r * std::cos(phi), r * std::sin(phi));
+    }
+    small += "f";
+    for (int i = 1; i <= k; ++i) small += fmt::format(" {}", i);
+    const auto ok = load_obj(write_file("small-star.obj", small + "\n"));
+    REQUIRE(ok);
+    CHECK(ok->triangles.size() == static_cast<std::size_t>(k - 2));
+}
+
+TEST_CASE("mesh: a FIFO or a device is refused unread", "[render]") {
+    const auto call =
+        lensbake::testing::call_on_fifo(temp_dir() / "fifo.obj", [](const std::string& p) {
+            const auto m = load_obj(p);
+            return m ? std::string("(loaded)") : m.error();
+        });
+    REQUIRE(call.made);
+    CHECK(call.in_time);
+    CHECK_THAT(call.result, Contains("fifo.obj: not a regular file (a FIFO)"));
+    const auto dev = load_obj("/dev/zero");
+    REQUIRE_FALSE(dev);
+    CHECK_THAT(dev.error(), Contains("/dev/zero: not a regular file (a character device)"));
+}
+
+TEST_CASE("mesh: a 400 kB face of 200000 corners over a few vertices takes linear time",
+          "[render]") {
+    // corners 1 2 1 2 ...: all on a line, a fan of zero-area triangles; 1 2 3 1 2 3 ...: the
+    // boundary winds round a triangle again and again, which is not a convex face: refused
+    const int period = GENERATE(2, 3);
+    CAPTURE(period);
+    std::string text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
+    for (int i = 0; i < 200000; ++i) text += fmt::format(" {}", 1 + i % period);
+    const std::string path = write_file(fmt::format("winding{}.obj", period), text + "\n");
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto m = load_obj(path);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    CHECK(seconds < 1.0);
+    if (period == 2) {
+        REQUIRE(m);
+        CHECK(m->triangles.size() == 199998u);
+        CHECK(area_z(*m) == 0.0);
+    } else {
+        REQUIRE_FALSE(m);
+        CHECK_THAT(m.error(),
+                   Contains("winding3.obj:4: a face of 200000 vertices that is not convex"));
+    }
+}
