@@ -287,3 +287,109 @@ TEST_CASE("camera_config: a scene file's camera and film blocks alone", "[camera
     CHECK_THAT(load_camera_film("/nonexistent/scene.json").error(), Contains("cannot open"));
     std::filesystem::remove(path);
 }
+
+TEST_CASE("camera_config: every camera number is bounded, from the file or the command line",
+          "[camera]") {
+    // check_camera_film sees the values after the command line's overrides: each at an extreme
+    // that would make a camera ray non-finite (docs/scene-format.md, "Limits")
+    using Edit = void (*)(CameraConfig&, FilmConfig&);
+    struct Case {
+        Edit edit;
+        const char* error;
+    };
+    const Case c = GENERATE(
+        Case{[](CameraConfig& k, FilmConfig&) {
+                 k.position_m = {0, 1, 1e300};
+             },
+             "camera.position: [0, 1, 1e300] is out of range: expected |x|, |y|, |z| <= 1e6 m"},
+        Case{[](CameraConfig& k, FilmConfig&) {
+                 k.position_m = {0, 0, 1e7};
+             },
+             "camera.position: [0, 0, 1e7] is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) {
+                 k.look_at_m = {0, -1e300, 0};
+             },
+             "camera.look_at: [0, -1e300, 0] is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) {
+                 k.up = {0, 1e300, 0};
+             },
+             "camera.up: [0, 1e300, 0] is not a direction"},
+        Case{[](CameraConfig& k, FilmConfig&) {
+                 k.up = {0, 1e-300, 0};
+             },
+             "camera.up: [0, 1e-300, 0] is not a direction"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.focus_m = 1e300; },
+             "camera.focus_m: 1e300 m is out of range: expected (0, 1e6] m"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.focus_m = std::nan(""); },
+             "camera.focus_m: nan m is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.aperture_mm = 1e300; },
+             "camera.aperture_mm: 1e300 mm is out of range: expected [0.001, 1e6] mm"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.aperture_mm = 1e-300; },
+             "camera.aperture_mm: 1e-300 mm is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.fstop = 1e-300; },
+             "camera.fstop: 1e-300 is out of range: expected [0.1, 1e6]"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.focal_length_mm = 1e300; },
+             "camera.focal_length_mm: 1e300 mm is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.sensor_width_mm = k.sensor_height_mm = 1e300; },
+             "camera.sensor_mm: 1e300 mm is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.sensor_width_mm = k.sensor_height_mm = 1e-300; },
+             "camera.sensor_mm: 1e-300 mm is out of range"},
+        Case{[](CameraConfig& k, FilmConfig&) { k.aperture.rotation_deg = INFINITY; },
+             "camera.aperture_rotation_deg: must be a finite number"},
+        Case{[](CameraConfig&, FilmConfig& f) { f.exposure_stops = 1e300; },
+             "film.exposure: 1e300 stops is out of range: expected [-64, 64] stops"},
+        Case{[](CameraConfig&, FilmConfig& f) { f.exposure_stops = -INFINITY; },
+             "film.exposure: -inf stops is out of range"},
+        Case{[](CameraConfig&, FilmConfig& f) { f.exposure_stops = std::nan(""); },
+             "film.exposure: nan stops is out of range"});
+    FilmConfig film;
+    CameraConfig camera;
+    camera.type = CameraType::thin_lens;
+    camera.fstop = 2.0;
+    camera.sensor_width_mm = camera.sensor_height_mm = 36.0;
+    REQUIRE(check_camera_film(camera, film, "s.json"));
+    c.edit(camera, film);
+    const auto checked = check_camera_film(camera, film, "s.json");
+    REQUIRE_FALSE(checked);
+    CHECK_THAT(checked.error(), Contains(std::string("s.json: ") + c.error));
+}
+
+TEST_CASE("camera_config: the bounds themselves are accepted", "[camera]") {
+    FilmConfig film;
+    film.exposure_stops = GENERATE(-64.0, 64.0);
+    CameraConfig c;
+    c.type = CameraType::thin_lens;
+    c.position_m = {1e6, -1e6, 1e6};
+    c.look_at_m = {-1e6, 1e6, -1e6};
+    c.up = {1e6, 0, 1e6};
+    c.focus_m = 1e6;
+    c.fstop = 0.1;
+    c.focal_length_mm = 1e6;
+    c.sensor_width_mm = c.sensor_height_mm = 1e-3;
+    const auto checked = check_camera_film(c, film, "s.json");
+    INFO((checked ? std::string() : checked.error()));
+    CHECK(checked);
+}
+
+TEST_CASE("camera_config: film.exposure and film.seed out of range name the key", "[camera]") {
+    using Case = std::pair<std::string, std::string>;
+    const Case c = GENERATE(
+        Case{R"({"exposure": 1e300})", "film.exposure: expected a number in [-64, 64] stops"},
+        Case{R"({"exposure": -65})", "film.exposure: expected a number in [-64, 64] stops"},
+        Case{R"({"seed": -1})", "film.seed: expected a non-negative integer, got -1"},
+        Case{R"({"seed": 18446744073709551616})",
+             "film.seed: expected a non-negative integer, got 1.8446744073709552e+19"},
+        Case{R"({"seed": 1e30})", "film.seed: expected a non-negative integer"},
+        Case{R"({"seed": 2.5})", "film.seed: expected a non-negative integer, got 2.5"});
+    CAPTURE(c.first);
+    const nlohmann::json j = parse(c.first);
+    JsonFields f(j, "t.json", "film");
+    read_film_config(f);
+    const auto done = f.finish();
+    REQUIRE_FALSE(done);
+    CHECK_THAT(done.error(), Contains("t.json: " + c.second));
+    // the largest seed is kept exactly, not wrapped
+    const nlohmann::json top = parse(R"({"seed": 18446744073709551615})");
+    JsonFields g(top, "t.json", "film");
+    CHECK(read_film_config(g).seed == 18446744073709551615ull);
+}

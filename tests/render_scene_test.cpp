@@ -4,6 +4,7 @@
 #include <fstream>
 #include <string>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
@@ -11,6 +12,8 @@
 
 #include "render/scene/mesh.h"
 #include "render/scene/scene_file.h"
+#include "render/volume/grid.h"
+#include "tests/fifo.h"
 
 using namespace lensbake::render;
 using Catch::Matchers::Contains;
@@ -110,11 +113,12 @@ TEST_CASE("scene_file: mistakes are errors naming the file and key path", "[rend
         Case{
             scene_text(
                 R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": -1, "material": "white"}])"),
-            "bad.json: shapes[0].radius: expected a positive number, got -1"},
+            "bad.json: shapes[0].radius: expected a number in [1e-6, 1e6] m, got -1"},
         Case{
             scene_text(
                 R"("shapes": [{"type": "sphere", "center": "origin", "radius": 1, "material": "white"}])"),
-            "bad.json: shapes[0].center: expected [x, y, z] (3 numbers), got \"origin\""},
+            "bad.json: shapes[0].center: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m, got "
+            "\"origin\""},
         Case{
             scene_text(
                 R"("shapes": [{"type": "sphere", "center": [0,0,0], "radius": 1, "material": "gold"}])"),
@@ -136,8 +140,8 @@ TEST_CASE("scene_file: mistakes are errors naming the file and key path", "[rend
         Case{
             scene_text(
                 R"("shapes": [{"type": "mesh", "file": "square.obj", "material": "white", "transform": {"scale": -2}}])"),
-            "bad.json: shapes[0].transform.scale: expected a positive number or 3 positive "
-            "numbers"},
+            "bad.json: shapes[0].transform.scale: expected a number or 3 numbers in [1e-6, 1e6], "
+            "got -2"},
         Case{
             scene_text(
                 R"("shapes": [{"type": "mesh", "file": "square.obj", "material": "white", "transform": {"rotate": [0,1,0]}}])"),
@@ -146,11 +150,11 @@ TEST_CASE("scene_file: mistakes are errors naming the file and key path", "[rend
              "bad.json: shapes: expected an array of shapes, got an object"},
         Case{scene_text(R"("lights": [{"type": "point", "position": [0,1,0], "intensity": -3}])"),
              "bad.json: lights[0].intensity: expected a colour: one number or [r, g, b], "
-             "non-negative, got -3"},
+             "in [0, 1e20], got -3"},
         Case{
             scene_text(
                 R"("lights": [{"type": "sphere", "center": [0,1,0], "radius": 0, "radiance": 1}])"),
-            "bad.json: lights[0].radius: expected a positive number, got 0"},
+            "bad.json: lights[0].radius: expected a number in [1e-6, 1e6] m, got 0"},
         Case{
             scene_text(
                 R"("lights": [{"type": "environment", "radiance": 1}, {"type": "environment", "radiance": 2}])"),
@@ -228,4 +232,113 @@ TEST_CASE("mesh: broken OBJ files are errors", "[render]") {
     CHECK_THAT(load_obj(write_file("range.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n")).error(),
                Contains("range.obj:3: face vertex 3: refers to vertex 7 (the file has 2)"));
     CHECK_FALSE(load_obj((temp_dir() / "missing.obj").string()));
+}
+
+TEST_CASE("scene_file: values beyond the documented limits are errors naming the key", "[render]") {
+    // each at the extremes a JSON number allows (docs/scene-format.md, "Limits")
+    using Case = std::pair<std::string, std::string>;
+    // shapes cases end with W (their material); the others close the empty shapes array
+    const std::string sphere = R"({"type": "sphere", "material": "white", )";
+    const std::string quad = R"({"type": "quad", "material": "white", )";
+    const std::string W = R"(], "materials": {"white": {"type": "diffuse"}}})";
+    const Case c = GENERATE_COPY(
+        Case{sphere + R"("center": [0, 0, 1e300], "radius": 1})" + W,
+             "shapes[0].center: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m, got [0,0,1e+300]"},
+        Case{sphere + R"("center": [0, 0, 0], "radius": 1e-300})" + W,
+             "shapes[0].radius: expected a number in [1e-6, 1e6] m, got 1e-300"},
+        Case{sphere + R"("center": [0, 0, 0], "radius": 1e300})" + W,
+             "shapes[0].radius: expected a number in [1e-6, 1e6] m"},
+        Case{quad + R"("corner": [-2e6, 0, 0], "edge_u": [1, 0, 0], "edge_v": [0, 1, 0]})" + W,
+             "shapes[0].corner: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m"},
+        Case{quad + R"("corner": [0, 0, 0], "edge_u": [1e300, 0, 0], "edge_v": [0, 1, 0]})" + W,
+             "shapes[0].edge_u: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m"},
+        Case{quad + R"("corner": [0, 0, 0], "edge_u": [1e-300, 0, 0], "edge_v": [0, 1, 0]})" + W,
+             "shapes[0].edge_u: an edge must be at least 1e-6 m long"},
+        Case{std::string(R"({"type": "plane", "material": "white", "point": [0, 1e7, 0]})") + W,
+             "shapes[0].point: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m"},
+        Case{std::string(R"({"type": "plane", "material": "white", "normal": [0, 1e300, 0]})") + W,
+             "shapes[0].normal: expected [x, y, z] with |x|, |y|, |z| <= 1e6, got [0,1e+300,0]"},
+        Case{std::string(R"({"type": "plane", "material": "white", "normal": [0, 1e-300, 0]})") + W,
+             "shapes[0].normal: must not be zero (a length of at least 1e-6)"},
+        Case{
+            std::string(
+                R"({"type": "mesh", "file": "square.obj", "material": "white", "transform": {"scale": 1e300}})") +
+                W,
+            "shapes[0].transform.scale: expected a number or 3 numbers in [1e-6, 1e6], got 1e+300"},
+        Case{
+            std::string(
+                R"({"type": "mesh", "file": "square.obj", "material": "white", "transform": {"scale": [1, 1, 1e-300]}})") +
+                W,
+            "shapes[0].transform.scale: expected a number or 3 numbers in [1e-6, 1e6], got an "
+            "array"},
+        Case{
+            std::string(
+                R"({"type": "mesh", "file": "square.obj", "material": "white", "transform": {"translate": [0, 1e300, 0]}})") +
+                W,
+            "shapes[0].transform.translate: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m"},
+        Case{
+            std::string(
+                R"({"type": "mesh", "file": "square.obj", "material": "white", "transform": {"translate": [999999, 0, 0], "scale": 10}})") +
+                W,
+            "shapes[0].transform: the mesh reaches [1.00001e6, 0, 0] m in the scene: beyond |x|, "
+            "|y|, |z| <= 1e6 m"},
+        Case{std::string(R"({"type": "mesh", "file": "far.obj", "material": "white"})") + W,
+             "shapes[0].file: the mesh reaches [3e30, 0, 0] m in the scene"},
+        Case{R"(], "lights": [{"type": "point", "position": [0, 1, 0], "intensity": 1e308})" + W,
+             "lights[0].intensity: expected a colour: one number or [r, g, b], in [0, 1e20], got "
+             "1e+308"},
+        Case{R"(], "lights": [{"type": "point", "position": [1e300, 1, 0], "intensity": 1})" + W,
+             "lights[0].position: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m"},
+        Case{
+            R"(], "lights": [{"type": "sphere", "center": [0, 1, 0], "radius": 1e-300, "radiance": 1})" +
+                W,
+            "lights[0].radius: expected a number in [1e-6, 1e6] m, got 1e-300"},
+        Case{R"(], "lights": [{"type": "environment", "radiance": [1, 1e21, 1]})" + W,
+             "lights[0].radiance: expected a colour: one number or [r, g, b], in [0, 1e20]"},
+        Case{
+            R"(], "lights": [{"type": "environment", "radiance": 6e19}, {"type": "quad", "corner": [0, 2, 0], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1], "radiance": [1, 5e19, 0]})" +
+                W,
+            "lights[1].radiance: the lights' emission adds up to more than 1e20"},
+        Case{R"(], "materials": {"glow": {"type": "emissive", "radiance": 1e30}}})",
+             "materials.glow.radiance: expected a colour: one number or [r, g, b], in [0, 1e20]"},
+        Case{
+            R"(], "volumes": [{"type": "homogeneous", "sigma_t": 1, "albedo": 0.5, "box": {"min": [0, 0, -1e300], "max": [1, 1, 1]}})" +
+                W,
+            "volumes[0].box.min: expected [x, y, z] with |x|, |y|, |z| <= 1e6 m"});
+    write_file("square.obj", kSquareObj);
+    write_file("far.obj", "v 3e30 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n");
+    const std::string full =
+        R"({"camera": {"type": "pinhole", "sensor_mm": [36, 36]}, "shapes": [)" + c.first;
+    CAPTURE(full);
+    CHECK_THAT(error_of(full), Contains("bad.json: " + c.second));
+}
+
+TEST_CASE("scene_file: values at the limits are accepted", "[render]") {
+    write_file("square.obj", kSquareObj);
+    const std::string text = scene_text(R"(
+        "shapes": [
+            {"type": "sphere", "center": [1e6, -1e6, 1e6], "radius": 1e-6, "material": "white"},
+            {"type": "sphere", "center": [0, 0, -3], "radius": 1e6, "material": "white"},
+            {"type": "mesh", "file": "square.obj", "material": "white",
+             "transform": {"translate": [-1e6, 0, 0], "scale": [1e-6, 1e6, 1]}}],
+        "lights": [{"type": "point", "position": [0, 1e6, 0], "intensity": 4e19},
+                   {"type": "environment", "radiance": [5e19, 0, 1]}])");
+    auto s = parse_scene(text, (temp_dir() / "limits.json").string());
+    INFO((s ? std::string() : s.error()));
+    CHECK(s);
+}
+
+TEST_CASE("scene_file: a VDB path that is a FIFO or a device is refused unread", "[render]") {
+    const auto read = [](const std::string& p) {
+        const auto grid = read_volume_grid(p, "density");
+        return grid ? std::string("(read)")
+                    : (grid.error().key == VdbProblem::file ? "file: " : "grid: ") +
+                          grid.error().message;
+    };
+    const auto fifo = lensbake::testing::call_on_fifo(temp_dir() / "smoke.vdb", read);
+    REQUIRE(fifo.made);
+    CHECK(fifo.in_time);
+    CHECK_THAT(fifo.result, Contains("file: " + (temp_dir() / "smoke.vdb").string() +
+                                     ": not a regular file (a FIFO)"));
+    CHECK_THAT(read("/dev/zero"), Contains("file: /dev/zero: not a regular file (a character"));
 }

@@ -66,9 +66,11 @@ CameraConfig read_camera_config(JsonFields& f, const std::string& scene_dir) {
         }
     }
     c.focal_length_mm = f.optional_positive("focal_length_mm");
-    c.position_m = f.vec3("position", c.position_m);
-    c.look_at_m = f.vec3("look_at", c.look_at_m);
-    c.up = f.vec3("up", c.up);
+    // the bounds of config/scene_limits.h: check_camera_film checks every number again (the
+    // command line's overrides too)
+    c.position_m = f.vec3_within("position", c.position_m, config::kMaxCoordinate_m, "m");
+    c.look_at_m = f.vec3_within("look_at", c.look_at_m, config::kMaxCoordinate_m, "m");
+    c.up = f.vec3_within("up", c.up, config::kMaxDirectionComponent, "");
     if (const nlohmann::json* spectral = f.get("spectral")) {
         if (spectral->is_boolean())
             c.spectral = spectral->get<bool>();
@@ -85,7 +87,8 @@ FilmConfig read_film_config(JsonFields& f) {
     film.height = f.integer("height", film.height, 1, kMaxFilmSize);
     film.spp = f.integer("spp", film.spp, 1, kMaxSpp);
     film.seed = f.unsigned_integer("seed", film.seed);
-    film.exposure_stops = f.number("exposure", film.exposure_stops);
+    // 2^exposure scales the PNG: a bound keeps the scale (and what it scales) finite
+    film.exposure_stops = f.number_in("exposure", film.exposure_stops, kExposureRange);
     return film;
 }
 
@@ -96,8 +99,53 @@ tl::expected<void, std::string> check_camera_film(const CameraConfig& c, const F
     };
     if (c.type == CameraType::realistic && c.lens_path.empty())
         return error("lens", "a realistic camera needs a lens file");
-    if (!std::isfinite(c.focus_m) && c.type == CameraType::thin_lens)
-        return error("focus_m", "a thin lens cannot focus at infinity here (give a distance)");
+    // Every number within the bounds of config/scene_limits.h (docs/scene-format.md,
+    // "Limits"), whether the scene file or the command line set it: within them no camera ray
+    // can be non-finite.
+    const auto out_of_range = [&](std::string_view key, double value, const config::Range& range) {
+        return error(
+            key, fmt::format("{}{}{} is out of range: expected {}", config::number_text(value),
+                             range.unit.empty() ? "" : " ", range.unit, config::range_text(range)));
+    };
+    const config::Range focus{0.0, config::kMaxFocus_m, true, "m"};
+    const config::Range length_mm{config::kMinCameraLength_mm, config::kMaxCameraLength_mm, false,
+                                  "mm"};
+    const config::Range fstop{config::kMinFstop, config::kMaxFstop, false, ""};
+    if (!focus.contains(c.focus_m)) return out_of_range("focus_m", c.focus_m, focus);
+    if (c.aperture_mm && !length_mm.contains(*c.aperture_mm))
+        return out_of_range("aperture_mm", *c.aperture_mm, length_mm);
+    if (c.fstop && !fstop.contains(*c.fstop)) return out_of_range("fstop", *c.fstop, fstop);
+    if (c.focal_length_mm && !length_mm.contains(*c.focal_length_mm))
+        return out_of_range("focal_length_mm", *c.focal_length_mm, length_mm);
+    if (!length_mm.contains(c.sensor_width_mm))
+        return out_of_range("sensor_mm", c.sensor_width_mm, length_mm);
+    if (!length_mm.contains(c.sensor_height_mm))
+        return out_of_range("sensor_mm", c.sensor_height_mm, length_mm);
+    if (c.aperture.rotation_deg && !std::isfinite(*c.aperture.rotation_deg))
+        return error("aperture_rotation_deg", "must be a finite number");
+    const auto within = [](const glm::dvec3& v, double max_abs) {
+        return std::abs(v.x) <= max_abs && std::abs(v.y) <= max_abs && std::abs(v.z) <= max_abs;
+    };
+    const auto vec_text = [](const glm::dvec3& v) {
+        return fmt::format("[{}, {}, {}]", config::number_text(v.x), config::number_text(v.y),
+                           config::number_text(v.z));
+    };
+    for (const auto& [key, p] : {std::pair{"position", c.position_m}, {"look_at", c.look_at_m}})
+        if (!within(p, config::kMaxCoordinate_m))
+            return error(
+                key, fmt::format("{} is out of range: expected |x|, |y|, |z| <= {} m", vec_text(p),
+                                 config::number_text(config::kMaxCoordinate_m)));
+    if (!within(c.up, config::kMaxDirectionComponent) ||
+        !(glm::length(c.up) >= config::kMinLength_m))
+        return error(
+            "up", fmt::format("{} is not a direction: expected |x|, |y|, |z| <= {} and "
+                              "a length of at least {}",
+                              vec_text(c.up), config::number_text(config::kMaxDirectionComponent),
+                              config::number_text(config::kMinLength_m)));
+    if (!kExposureRange.contains(film.exposure_stops))
+        return tl::unexpected(fmt::format(
+            "{}: film.exposure: {} stops is out of range: expected {}", file,
+            config::number_text(film.exposure_stops), config::range_text(kExposureRange)));
     if (c.aperture_mm && c.fstop)
         return error("aperture_mm", "give aperture_mm or fstop, not both");
     if (c.aperture.blades && !c.aperture.mask_path.empty())
@@ -120,7 +168,7 @@ tl::expected<void, std::string> check_camera_film(const CameraConfig& c, const F
     const glm::dvec3 forward = c.look_at_m - c.position_m;
     if (!(glm::length(forward) > 1e-9)) return error("look_at", "must differ from position");
     const glm::dvec3 f = glm::normalize(forward);
-    if (!(glm::length(c.up) > 1e-9) || glm::length(glm::cross(f, glm::normalize(c.up))) < 1e-6)
+    if (glm::length(glm::cross(f, glm::normalize(c.up))) < 1e-6)
         return error("up", "must not be zero or parallel to the view direction");
     const double sensor_aspect = c.sensor_width_mm / c.sensor_height_mm;
     const double film_aspect = static_cast<double>(film.width) / film.height;

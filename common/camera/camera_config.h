@@ -33,8 +33,11 @@
 // | width    | int 1-16384 | px    | 200     | image width                                    |
 // | height   | int 1-16384 | px    | 200     | image height                                   |
 // | spp      | int 1-1e6   |       | 16      | camera samples per pixel                       |
-// | seed     | int >= 0    |       | 0       | seed of every random decision                  |
-// | exposure | number      | stops | 0       | PNG output scale 2^exposure (EXR, PFM: linear) |
+// | seed     | int >= 0    |       | 0       | seed of every random decision (< 2^64)         |
+// | exposure | -64 .. 64   | stops | 0       | PNG output scale 2^exposure (EXR, PFM: linear) |
+//
+// Every number is also bounded as config/scene_limits.h says (docs/scene-format.md, "Limits");
+// check_camera_film checks the bounds on whatever the blocks and the command line gave.
 //
 // Both blocks are read with config::JsonFields (common/config/json_fields.h), as the rest of a
 // scene file is.
@@ -51,6 +54,7 @@
 
 #include "common/camera/live_lens.h"
 #include "common/config/json_fields.h"
+#include "common/config/scene_limits.h"
 
 namespace lensbake::camera {
 
@@ -93,6 +97,8 @@ struct FilmConfig {
 };
 
 inline constexpr double kDefaultFocalLengthMm = 50.0;
+// film.exposure, stops: 2^64 is as far as a PNG scale needs to go either way.
+inline constexpr config::Range kExposureRange{-64.0, 64.0, false, "stops"};
 inline constexpr int kMaxFilmSize = 16384;  // pixels per side
 inline constexpr int kMaxSpp = 1000000;
 

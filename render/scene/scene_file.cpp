@@ -9,6 +9,8 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "common/config/printable.h"
+#include "common/config/scene_limits.h"
 #include "render/volume/grid.h"
 
 namespace lensbake::render {
@@ -18,8 +20,11 @@ namespace {
 using config::JsonFields;
 using json = nlohmann::json;
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kFloatMax = std::numeric_limits<float>::max();
+// The bounds of docs/scene-format.md, "Limits" (common/config/scene_limits.h).
+using config::kMaxCoordinate_m;
+using config::kMaxEmission;
+constexpr config::Range kLength_m{config::kMinLength_m, config::kMaxLength_m, false, "m"};
+constexpr config::Range kScale{config::kMinLength_m, config::kMaxLength_m, false, ""};
 
 glm::vec3 to_float(const glm::dvec3& v) {
     return glm::vec3(v);
@@ -45,7 +50,7 @@ struct Reader {
             return;
         }
         for (const auto& [name, value] : block->items()) {
-            JsonFields f(value, scene.file, fmt::format("materials.{}", name));
+            JsonFields f(value, scene.file, fmt::format("materials.{}", config::printable(name)));
             Material m;
             m.name = name;
             const int kind = f.choice("type", {"diffuse", "mirror", "glossy", "emissive"}, -1);
@@ -73,7 +78,7 @@ struct Reader {
                     }
                     break;
                 case MaterialKind::emissive:
-                    m.radiance = to_float(f.required_color("radiance", kInf));
+                    m.radiance = to_float(f.required_color("radiance", kMaxEmission));
                     break;
             }
             if (m.specular() && f.ok()) {
@@ -94,17 +99,23 @@ struct Reader {
         for (size_t i = 0; i < scene.materials.size(); ++i)
             if (scene.materials[i].name == name) return static_cast<int>(i);
         std::string names;
-        for (const Material& m : scene.materials) names += (names.empty() ? "" : ", ") + m.name;
-        f.fail("material", fmt::format("unknown material \"{}\" (materials: {})", name,
-                                       names.empty() ? "none defined" : names));
+        for (const Material& m : scene.materials)
+            names += (names.empty() ? "" : ", ") + config::printable(m.name);
+        f.fail("material",
+               fmt::format("unknown material \"{}\" (materials: {})", config::printable(name),
+                           names.empty() ? "none defined" : names));
         return 0;
     }
 
     // corner + edges of a parallelogram; the edges must span an area
     void parallelogram(JsonFields& f, glm::dvec3& corner, glm::dvec3& edge_u, glm::dvec3& edge_v) {
-        corner = f.required_vec3("corner");
-        edge_u = f.required_vec3("edge_u");
-        edge_v = f.required_vec3("edge_v");
+        corner = f.required_vec3_within("corner", kMaxCoordinate_m, "m");
+        edge_u = f.required_vec3_within("edge_u", config::kMaxLength_m, "m");
+        edge_v = f.required_vec3_within("edge_v", config::kMaxLength_m, "m");
+        for (const auto& [key, edge] : {std::pair{"edge_u", edge_u}, {"edge_v", edge_v}})
+            if (f.ok() && !(glm::length(edge) >= config::kMinLength_m))
+                f.fail(key, fmt::format("an edge must be at least {} m long",
+                                        config::number_text(config::kMinLength_m)));
         const double area = glm::length(glm::cross(edge_u, edge_v));
         if (f.ok() && !(area > 1e-9 * glm::length(edge_u) * glm::length(edge_v) && area > 0.0))
             f.fail("edge_v", "edge_u and edge_v must not be zero or parallel");
@@ -113,12 +124,13 @@ struct Reader {
     glm::dmat4 transform(JsonFields& parent) {
         JsonFields f = parent.object("transform");
         if (!f.valid()) return glm::dmat4(1.0);
-        const glm::dvec3 translate = f.vec3("translate", glm::dvec3(0.0));
+        const glm::dvec3 translate =
+            f.vec3_within("translate", glm::dvec3(0.0), kMaxCoordinate_m, "m");
         const glm::dvec3 rotate_deg = f.vec3("rotate_deg", glm::dvec3(0.0));
         glm::dvec3 scale(1.0);
         if (const json* s = f.get("scale")) {
             const auto positive = [](const json& v) {
-                return v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() > 0.0;
+                return v.is_number() && kScale.contains(v.get<double>());
             };
             if (positive(*s))
                 scale = glm::dvec3(s->get<double>());
@@ -127,9 +139,8 @@ struct Reader {
                 scale =
                     glm::dvec3((*s)[0].get<double>(), (*s)[1].get<double>(), (*s)[2].get<double>());
             else
-                f.fail("scale",
-                       fmt::format("expected a positive number or 3 positive numbers, got {}",
-                                   s->dump()));
+                f.fail("scale", fmt::format("expected a number or 3 numbers in {}, got {}",
+                                            config::range_text(kScale), config::describe_json(*s)));
         }
         set_error(f.finish());
         // translate * Rz * Ry * Rx * scale: rotate about x first, then y, then z
@@ -138,6 +149,30 @@ struct Reader {
         m = glm::rotate(m, glm::radians(rotate_deg.y), glm::dvec3(0, 1, 0));
         m = glm::rotate(m, glm::radians(rotate_deg.x), glm::dvec3(1, 0, 0));
         return glm::scale(m, scale);
+    }
+
+    // A mesh's vertices, transformed, within kMaxCoordinate_m (its box's corners are).
+    void check_mesh_bounds(JsonFields& f, const MeshShape& m) {
+        if (!f.ok() || !error.empty()) return;
+        const std::vector<glm::vec3>& positions = scene.meshes[m.mesh].positions;
+        if (positions.empty()) return;
+        glm::dvec3 lo(positions[0]), hi(positions[0]);
+        for (const glm::vec3& p : positions)
+            lo = glm::min(lo, glm::dvec3(p)), hi = glm::max(hi, glm::dvec3(p));
+        for (int corner = 0; corner < 8; ++corner) {
+            const glm::dvec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
+                               corner & 4 ? hi.z : lo.z);
+            const glm::dvec3 q(m.scene_from_mesh * glm::dvec4(p, 1.0));
+            if (!(glm::all(glm::lessThanEqual(glm::abs(q), glm::dvec3(kMaxCoordinate_m))))) {
+                f.fail(
+                    f.has("transform") ? "transform" : "file",
+                    fmt::format("the mesh reaches [{}, {}, {}] m in the scene: beyond |x|, "
+                                "|y|, |z| <= {} m",
+                                config::number_text(q.x), config::number_text(q.y),
+                                config::number_text(q.z), config::number_text(kMaxCoordinate_m)));
+                return;
+            }
+        }
     }
 
     int mesh(JsonFields& f) {
@@ -169,8 +204,8 @@ struct Reader {
             switch (type) {
                 case 0: {
                     SphereShape s;
-                    s.center = f.required_vec3("center");
-                    s.radius = f.required_positive("radius");
+                    s.center = f.required_vec3_within("center", kMaxCoordinate_m, "m");
+                    s.radius = f.required_number_in("radius", kLength_m);
                     s.material = material(f);
                     scene.shapes.emplace_back(s);
                     break;
@@ -184,10 +219,12 @@ struct Reader {
                 }
                 case 2: {
                     PlaneShape p;
-                    p.point = f.vec3("point", p.point);
-                    const glm::dvec3 n = f.vec3("normal", p.normal);
-                    if (f.ok() && !(glm::length(n) > 0.0))
-                        f.fail("normal", "must not be zero");
+                    p.point = f.vec3_within("point", p.point, kMaxCoordinate_m, "m");
+                    const glm::dvec3 n =
+                        f.vec3_within("normal", p.normal, config::kMaxDirectionComponent, "");
+                    if (f.ok() && !(glm::length(n) >= config::kMinLength_m))
+                        f.fail("normal", fmt::format("must not be zero (a length of at least {})",
+                                                     config::number_text(config::kMinLength_m)));
                     else if (f.ok())
                         p.normal = glm::normalize(n);
                     p.material = material(f);
@@ -198,6 +235,7 @@ struct Reader {
                     MeshShape m;
                     m.mesh = mesh(f);
                     m.scene_from_mesh = transform(f);
+                    check_mesh_bounds(f, m);
                     m.material = material(f);
                     scene.shapes.emplace_back(m);
                     break;
@@ -207,6 +245,19 @@ struct Reader {
             }
             set_error(f.finish());
         }
+    }
+
+    // The lights' emission together (the largest channel of each) stays within kMaxEmission, so
+    // that the direct light a point sums from them all cannot overflow a float.
+    double emission_total = 0.0;
+    void add_emission(JsonFields& f, std::string_view key, const glm::dvec3& emission) {
+        if (!f.ok()) return;
+        emission_total += std::max({emission.x, emission.y, emission.z});
+        if (emission_total > kMaxEmission)
+            f.fail(key, fmt::format("the lights' emission adds up to more than {} (the largest "
+                                    "channel of each light's radiance or intensity): the "
+                                    "renderer's sums would overflow",
+                                    config::number_text(kMaxEmission)));
     }
 
     void read_lights(JsonFields& top) {
@@ -224,29 +275,37 @@ struct Reader {
             switch (type) {
                 case 0: {
                     PointLight l;
-                    l.position = f.required_vec3("position");
-                    l.intensity = to_float(f.required_color("intensity", kInf));
+                    l.position = f.required_vec3_within("position", kMaxCoordinate_m, "m");
+                    const glm::dvec3 intensity = f.required_color("intensity", kMaxEmission);
+                    l.intensity = to_float(intensity);
+                    add_emission(f, "intensity", intensity);
                     scene.lights.emplace_back(l);
                     break;
                 }
                 case 1: {
                     QuadLight l;
                     parallelogram(f, l.corner, l.edge_u, l.edge_v);
-                    l.radiance = to_float(f.required_color("radiance", kInf));
+                    const glm::dvec3 radiance = f.required_color("radiance", kMaxEmission);
+                    l.radiance = to_float(radiance);
+                    add_emission(f, "radiance", radiance);
                     scene.lights.emplace_back(l);
                     break;
                 }
                 case 2: {
                     SphereLight l;
-                    l.center = f.required_vec3("center");
-                    l.radius = f.required_positive("radius");
-                    l.radiance = to_float(f.required_color("radiance", kInf));
+                    l.center = f.required_vec3_within("center", kMaxCoordinate_m, "m");
+                    l.radius = f.required_number_in("radius", kLength_m);
+                    const glm::dvec3 radiance = f.required_color("radiance", kMaxEmission);
+                    l.radiance = to_float(radiance);
+                    add_emission(f, "radiance", radiance);
                     scene.lights.emplace_back(l);
                     break;
                 }
                 case 3: {
                     EnvironmentLight l;
-                    l.radiance = to_float(f.required_color("radiance", kInf));
+                    const glm::dvec3 radiance = f.required_color("radiance", kMaxEmission);
+                    l.radiance = to_float(radiance);
+                    add_emission(f, "radiance", radiance);
                     if (environment && f.ok())
                         f.fail("type", "only one environment light is allowed");
                     environment = true;
@@ -402,7 +461,7 @@ struct Reader {
             temperature ? f.string("temperature_grid", "") : f.string("emission_grid", "");
         if (f.has("emission") && v.emission == VolumeEmission::none)
             f.fail("emission", "emission scales an emission_grid or temperature_grid; give one");
-        v.emission_scale = to_float(f.color("emission", glm::dvec3(1.0), kFloatMax));
+        v.emission_scale = to_float(f.color("emission", glm::dvec3(1.0), kMaxEmission));
         if (f.has("temperature_scale") && v.emission != VolumeEmission::temperature)
             f.fail("temperature_scale", "temperature_scale needs a temperature_grid");
         v.temperature_scale = static_cast<float>(f.positive("temperature_scale", 1.0));
@@ -416,6 +475,14 @@ struct Reader {
         if (v.emission != VolumeEmission::none)
             v.emission_data = vdb_grid(
                 f, v.file, temperature ? "temperature_grid" : "emission_grid", v.emission_grid);
+        if (temperature && v.emission_data &&
+            !(static_cast<double>(v.emission_data->max_value) * v.temperature_scale <=
+              config::kMaxTemperature_K))
+            f.fail(f.has("temperature_scale") ? "temperature_scale" : "temperature_grid",
+                   fmt::format("the grid's largest temperature, {:g} x temperature_scale {:g}, "
+                               "is above {} K",
+                               v.emission_data->max_value, v.temperature_scale,
+                               config::number_text(config::kMaxTemperature_K)));
         if (!v.density) return;
         // the box of the non-zero interpolated values, in scene space
         const glm::dmat4 scene_from_index = v.scene_from_world * v.density->world_from_index;
@@ -449,8 +516,8 @@ struct Reader {
                 JsonFields box = f.object("box");
                 if (box.valid()) {
                     h.bounded = true;
-                    h.box_min = box.required_vec3("min");
-                    h.box_max = box.required_vec3("max");
+                    h.box_min = box.required_vec3_within("min", kMaxCoordinate_m, "m");
+                    h.box_max = box.required_vec3_within("max", kMaxCoordinate_m, "m");
                     if (box.ok() && !glm::all(glm::lessThan(h.box_min, h.box_max)))
                         box.fail("max", "must exceed min in x, y and z");
                     set_error(box.finish());
