@@ -4,6 +4,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <string>
 
@@ -316,4 +317,44 @@ TEST_CASE("render: a mesh sphere with interpolated normals shades like the exact
     REQUIRE(n > 300);
     CAPTURE(diff / sum);
     CHECK(diff / sum < 0.02);
+}
+
+TEST_CASE("render: a ray Embree cannot take is never given to it; the render fails instead",
+          "[render]") {
+    // The scene reader's bounds make such a ray impossible: here the camera is moved past them
+    // after the checks, as a bug would, and the render must fail with a message, not abort.
+    auto scene = parse_scene(R"({"camera": {"type": "pinhole", "sensor_mm": [36, 36]},
+        "film": {"width": 8, "height": 8, "spp": 1},
+        "materials": {"m": {"type": "diffuse"}},
+        "shapes": [{"type": "sphere", "center": [0, 0, -3], "radius": 1, "material": "m"}],
+        "lights": [{"type": "point", "position": [0, 3, 0], "intensity": 1}]})",
+                             "test.json");
+    REQUIRE(scene);
+    auto cam = make_scene_camera(scene->camera, scene->film, scene->file);
+    REQUIRE(cam);
+    const double where = GENERATE(1e30, std::numeric_limits<double>::quiet_NaN());
+    cam->frame.position_m = glm::dvec3(0.0, 0.0, where);
+    const auto result = render::render(*scene, *cam, RenderOptions{});
+    REQUIRE_FALSE(result);
+    CHECK_THAT(result.error(), Catch::Matchers::Contains("64 rays with a coordinate that is not "
+                                                         "finite (or beyond 1.8e+18) were not "
+                                                         "traced"));
+}
+
+TEST_CASE("render: radiance that overflows a float is an error, not an image", "[render]") {
+    // past the reader's bound on emission (a Scene built in code): every pixel sees the sky
+    auto scene = parse_scene(R"({"camera": {"type": "pinhole", "sensor_mm": [36, 36]},
+        "film": {"width": 8, "height": 8, "spp": 1},
+        "lights": [{"type": "environment", "radiance": 1}]})",
+                             "test.json");
+    REQUIRE(scene);
+    auto& sky = std::get<EnvironmentLight>(scene->lights[0]);
+    sky.radiance = glm::vec3(
+        GENERATE(std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN()));
+    auto cam = make_scene_camera(scene->camera, scene->film, scene->file);
+    REQUIRE(cam);
+    const auto result = render::render(*scene, *cam, RenderOptions{});
+    REQUIRE_FALSE(result);
+    CHECK_THAT(result.error(), Catch::Matchers::StartsWith("pixel (0, 0) came out "));
+    CHECK_THAT(result.error(), Catch::Matchers::Contains("no image is written"));
 }

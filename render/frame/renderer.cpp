@@ -2,10 +2,13 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <type_traits>
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
@@ -22,6 +25,23 @@ namespace lensbake::render {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+struct BadPixel {
+    int x = 0, y = 0;
+    const char* what = "";
+};
+
+// The first pixel (row by row) that is not finite.
+std::optional<BadPixel> first_non_finite_pixel(const image::Image& image) {
+    for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x) {
+            const glm::vec3 c = image.at(x, y);
+            for (int a = 0; a < 3; ++a)
+                if (!std::isfinite(c[a]))
+                    return BadPixel{x, y, std::isnan(c[a]) ? "NaN" : "infinite"};
+        }
+    return std::nullopt;
+}
 
 struct TileCounters {
     std::uint64_t blocked = 0;
@@ -57,6 +77,11 @@ void render_pixel(const Integrator& in, const SceneCamera& cam, const camera::Fi
                 o = glm::vec3(camera::point_to_scene(cam.frame, glm::dvec3(rays[k].o_mm)));
                 d = glm::vec3(
                     glm::normalize(camera::direction_to_scene(cam.frame, glm::dvec3(rays[k].d))));
+                if (!traceable(o, d)) {  // never given to Embree; the render fails
+                    count_untraceable(in);
+                    valid[k] = 0;
+                    o = glm::vec3(0.0f), d = glm::vec3(0.0f, 0.0f, -1.0f);
+                }
             }
             packet.ray.org_x[k] = o.x, packet.ray.org_y[k] = o.y, packet.ray.org_z[k] = o.z;
             packet.ray.dir_x[k] = d.x, packet.ray.dir_y[k] = d.y, packet.ray.dir_z[k] = d.z;
@@ -127,6 +152,8 @@ tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCa
     });
     if (!geometry) return tl::unexpected(error);
     Integrator integrator = make_integrator(scene, *geometry);
+    std::atomic<std::uint64_t> untraceable_rays{0};
+    integrator.untraceable_rays = &untraceable_rays;
     // participating media: only a scene with volumes has any (and renders with radiance<true>)
     const Media media = scene.volumes.empty() ? Media{} : make_media(scene);
     if (media.count() > 0) integrator.media = &media;
@@ -199,6 +226,18 @@ tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCa
     const SamplingSummary summary = sampling_summary(sampler);
     const auto t2 = Clock::now();
     if (std::string e = geometry->errors(); !e.empty()) return tl::unexpected(e);
+    if (const std::uint64_t n = untraceable_rays.load(); n > 0)
+        return tl::unexpected(fmt::format(
+            "internal error: {} ray{} with a coordinate that is not finite (or beyond {:g}) "
+            "were not traced; the scene's bounds should have made that impossible: please "
+            "report it with the scene",
+            n, n == 1 ? "" : "s", kMaxTraceableCoordinate));
+    if (const auto bad = first_non_finite_pixel(result.image))
+        return tl::unexpected(fmt::format(
+            "pixel ({}, {}) came out {}: the scene's radiance overflows a float (look at the "
+            "lights' radiance and intensity, emissive materials and volumes' emission); no "
+            "image is written",
+            bad->x, bad->y, bad->what));
 
     RenderStats& s = result.stats;
     s.camera_samples = summary.samples;

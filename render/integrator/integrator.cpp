@@ -46,6 +46,7 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
             case LightKind::point: {
                 glm::vec3 wi = light.position - p;
                 const float dist2 = glm::dot(wi, wi);
+                if (!(dist2 > 0.0f)) break;  // the light on the point: no direction to it
                 const float dist = std::sqrt(dist2);
                 wi /= dist;
                 const float cos_s = glm::dot(n_s, wi);
@@ -73,6 +74,7 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 const glm::vec3 q = c0 + samples.uniform(d) * light.edge_u +
                                     samples.uniform(d + 1) * light.edge_v;  // uniform in area
                 const float dist2 = glm::dot(q, q);
+                if (!(dist2 > 0.0f)) break;  // the sample on the point: no direction to it
                 const float dist = std::sqrt(dist2);
                 const glm::vec3 wi = q / dist;
                 const float cos_s = glm::dot(n_s, wi);
@@ -207,6 +209,10 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
 }
 
 RayHit intersect(const Integrator& in, const glm::vec3& o, const glm::vec3& d) {
+    if (!traceable(o, d)) {
+        count_untraceable(in);
+        return RayHit{};  // a miss
+    }
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRayHit rh;

@@ -16,6 +16,7 @@
 // all.
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -55,7 +56,24 @@ struct Integrator {
     // Last, so that the fields above keep their offsets: radiance<false> is then the code of a
     // renderer without volumes, instruction for instruction (docs/BENCHMARKS.md, "Volumes").
     const Media* media = nullptr;  // the scene's volumes; null: none (use radiance<false>)
+    // Counts the rays not given to Embree because they are not traceable (below); the renderer
+    // fails the render when any was. Null: not counted.
+    std::atomic<std::uint64_t>* untraceable_rays = nullptr;
 };
+
+// Embree asserts, and the process aborts, on a ray with a NaN or a coordinate beyond its
+// FLT_LARGE (1.844e18); the scene's bounds (config/scene_limits.h) keep every ray far inside,
+// and this is the last line: no ray that fails it is traced.
+inline constexpr float kMaxTraceableCoordinate = 1.8e18f;
+inline bool traceable(const glm::vec3& o, const glm::vec3& d) {
+    constexpr float m = kMaxTraceableCoordinate;
+    // each comparison is false for NaN
+    return std::abs(o.x) <= m && std::abs(o.y) <= m && std::abs(o.z) <= m && std::abs(d.x) <= m &&
+           std::abs(d.y) <= m && std::abs(d.z) <= m;
+}
+inline void count_untraceable(const Integrator& in) {
+    if (in.untraceable_rays) in.untraceable_rays->fetch_add(1, std::memory_order_relaxed);
+}
 
 Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry);
 
@@ -77,6 +95,10 @@ inline float ray_offset(const glm::vec3& p) {
 
 // Does anything lie on o + t d, 0 <= t < t_far (one Embree occlusion ray)?
 inline bool occluded(const Integrator& in, const glm::vec3& o, const glm::vec3& d, float t_far) {
+    if (!traceable(o, d) || !(t_far >= 0.0f)) {
+        count_untraceable(in);
+        return true;  // no light along it
+    }
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRay ray;
