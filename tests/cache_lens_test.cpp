@@ -18,6 +18,7 @@
 #include <tbb/parallel_for.h>
 #include <catch2/catch.hpp>
 
+#include "common/cache/chunk_rays.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
 #include "common/cache/writer.h"
@@ -384,4 +385,62 @@ TEST_CASE("cached lens: choosing the source for a render", "[cache]") {
         CHECK_FALSE(c.cache);
         CHECK(c.message.find("empty file") != std::string::npos);
     }
+}
+
+TEST_CASE("cached lens: a chunk of forged records is traced live, reported once", "[cache]") {
+    // every checksum right, one record wrong: as a forger or a buggy build would write it
+    const camera::SamplePlan plan = GENERATE(camera::SamplePlan::pixel, camera::SamplePlan::radial);
+    CAPTURE(camera::to_string(plan));
+    const auto key = cache::make_cache_key(live_lens(), kSpp, kSeed, plan);
+    REQUIRE(key);
+    const cache::CacheHeader header =
+        cache::make_header(*key, cache::RecordFilter::shuffle32, 3, live_lens().sensor_z_mm);
+    const fs::path p = temp_dir() / fmt::format("forged-{}.lbc", camera::to_string(plan));
+    const auto written = cache::write_cache_file(
+        header,
+        [&](const cache::ChunkEntry& c, void* out) {
+            cache::trace_chunk_rays(live_lens(), header, c, out);
+            // one chunk: tile 1's first pass, or the radial cache's first bins
+            if (c.first != (plan == camera::SamplePlan::pixel ? 1u : 0u) || c.sample_begin != 0)
+                return;
+            // the first open ray of the chunk turns round: d.z > 0
+            const std::size_t stride = header.record_bytes;
+            for (std::size_t i = 0; i < c.raw_bytes / stride; ++i) {
+                auto* ray =
+                    reinterpret_cast<camera::CameraRay*>(static_cast<char*>(out) + i * stride);
+                if (ray->weight > 0.0f) {
+                    ray->d.z = -ray->d.z;
+                    break;
+                }
+            }
+        },
+        p.string());
+    REQUIRE(written);
+    std::mutex mutex;
+    std::vector<std::string> problems;
+    camera::CachedLensOptions options;
+    options.on_problem = [&](const std::string& m) {
+        std::lock_guard lock(mutex);
+        problems.push_back(m);
+    };
+    auto lens = camera::open_cached_lens(p.string(), live_lens(), kSpp, kSeed, plan, options);
+    REQUIRE(lens);
+    const camera::LiveRadialLens radial(live_lens(), kSpp, kSeed);
+    const int differ = count_differences(
+        [&](int x, int y, std::uint32_t b, int n, camera::CameraRay* out) {
+            camera::cached_lens_rays(**lens, x, y, b, n, out);
+        },
+        [&](int x, int y, std::uint32_t b, int n, camera::CameraRay* out) {
+            if (plan == camera::SamplePlan::pixel)
+                camera::live_lens_rays(live_lens(), kSeed, x, y, b, n, out);
+            else
+                camera::live_radial_rays(radial, x, y, b, n, out);
+        });
+    CHECK(differ == 0);  // the forged chunk's rays are the live ones
+    REQUIRE(problems.size() == 1);
+    INFO(problems[0]);
+    CHECK_THAT(problems[0], Catch::Matchers::Contains("direction points away from the object"));
+    CHECK_THAT(problems[0], Catch::Matchers::Contains("not a ray a bake writes"));
+    CHECK_THAT(problems[0], Catch::Matchers::Contains("traced live instead"));
+    CHECK((*lens)->stats().bad_chunks == 1);
 }

@@ -3,22 +3,29 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
+#include <limits>
 #include <set>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
-#include "tests/test_helpers.h"
+#include "common/cache/chunk_rays.h"
 #include "common/cache/format.h"
 #include "common/cache/key.h"
 #include "common/cache/reader.h"
+#include "common/cache/record_check.h"
 #include "common/cache/writer.h"
 #include "common/camera/live_lens.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 namespace fs = std::filesystem;
@@ -305,4 +312,171 @@ TEST_CASE("cache writer: never replaces what is not a regular file", "[cache]") 
     }
     CHECK(fs::is_directory(dir));
     CHECK(fs::is_fifo(fifo));
+}
+
+namespace {
+
+// A pixel cache like good_cache() whose chunk 5 (tile 2, samples 16-20) has `edit` applied to
+// its record `record` before it is compressed: every checksum is right, the record is not.
+fs::path forged_cache(const std::string& name, std::size_t record,
+                      const std::function<void(camera::CameraRay&)>& edit) {
+    const fs::path p = temp_dir() / name;
+    const auto key = cache::make_cache_key(live_lens(), 20, 3, camera::SamplePlan::pixel);
+    REQUIRE(key);
+    const cache::CacheHeader header =
+        cache::make_header(*key, cache::RecordFilter::shuffle32, 3, live_lens().sensor_z_mm);
+    const auto written = cache::write_cache_file(
+        header,
+        [&](const cache::ChunkEntry& c, void* out) {
+            cache::trace_chunk_rays(live_lens(), header, c, out);
+            if (c.first == 2 && c.sample_begin == 16)
+                edit(static_cast<camera::CameraRay*>(out)[record]);
+        },
+        p.string());
+    REQUIRE(written);
+    return p;
+}
+
+// The first record of chunk 5 that the lens lets through.
+std::size_t open_record() {
+    const auto r = cache::CacheReader::open(good_cache().string());
+    REQUIRE(r);
+    std::vector<camera::CameraRay> rays((*r)->chunks()[5].raw_bytes / sizeof(camera::CameraRay));
+    REQUIRE((*r)->read_chunk(5, rays.data()));
+    for (std::size_t i = 0; i < rays.size(); ++i)
+        if (rays[i].weight > 0.0f) return i;
+    FAIL("chunk 5 has no open ray");
+    return 0;
+}
+
+void set_header_checksum(std::vector<std::uint8_t>& bytes) {
+    const std::span<const std::uint8_t, cache::kHeaderBytes> head(bytes.data(),
+                                                                  cache::kHeaderBytes);
+    const std::uint64_t sum = cache::computed_header_checksum(head);
+    for (int i = 0; i < 8; ++i) bytes[504 + i] = static_cast<std::uint8_t>(sum >> (8 * i));
+}
+
+}  // namespace
+
+TEST_CASE("cache reader: records a bake never writes are rejected though their checksums pass",
+          "[cache]") {
+    using Edit = void (*)(camera::CameraRay&);
+    struct Case {
+        const char* name;
+        Edit edit;
+        const char* why;
+    };
+    const Case c = GENERATE(
+        Case{"origin-nan",
+             [](camera::CameraRay& r) { r.o_mm.y = std::numeric_limits<float>::quiet_NaN(); },
+             "origin y = nan mm is not a finite coordinate on a lens"},
+        Case{"origin-inf", [](camera::CameraRay& r) { r.o_mm.x = INFINITY; },
+             "origin x = inf mm is not a finite coordinate"},
+        Case{"origin-far", [](camera::CameraRay& r) { r.o_mm.z = -1e7f; },
+             "origin z = -1e7 mm is not a finite coordinate on a lens (|x| <= 1e6)"},
+        Case{"direction-nan",
+             [](camera::CameraRay& r) { r.d.x = std::numeric_limits<float>::quiet_NaN(); },
+             "direction (nan, "},
+        Case{"direction-long", [](camera::CameraRay& r) { r.d *= 2.0f; },
+             "direction is not unit length (|d|^2 = "},
+        Case{"direction-back", [](camera::CameraRay& r) { r.d.z = -r.d.z; },
+             "direction points away from the object (d.z = "},
+        Case{"weight-inf", [](camera::CameraRay& r) { r.weight = INFINITY; },
+             "weight inf is not in (0, 1e6]"},
+        Case{"weight-negative", [](camera::CameraRay& r) { r.weight = -1.0f; },
+             "weight -1 is not in (0, 1e6]"},
+        Case{"blocked-garbage", [](camera::CameraRay& r) { r.weight = 0.0f; },
+             "a blocked ray (weight 0) whose other fields are not 0"},
+        Case{"wavelength", [](camera::CameraRay& r) { r.wavelength_nm = 550.0f; },
+             "wavelength 550 nm in an RGB cache (must be 0)"});
+    CAPTURE(c.name);
+    const std::size_t record = open_record();
+    const fs::path p = forged_cache(std::string("forged-") + c.name + ".lbc", record, c.edit);
+    const auto r = cache::CacheReader::open(p.string());
+    REQUIRE(r);  // the header and index are sound
+    std::vector<camera::CameraRay> rays((*r)->chunks()[5].raw_bytes / sizeof(camera::CameraRay));
+    CHECK((*r)->verify_chunk(5));  // so is the checksum
+    const auto read = (*r)->read_chunk(5, rays.data());
+    REQUIRE_FALSE(read);
+    CHECK_THAT(read.error(),
+               Catch::Matchers::StartsWith(fmt::format(
+                   "{}: chunk 5 (tile 2, samples 16-20): record {}: ", p.string(), record)));
+    CHECK_THAT(read.error(), Catch::Matchers::Contains(c.why));
+    CHECK_THAT(read.error(), Catch::Matchers::EndsWith("not a ray a bake writes"));
+    for (std::size_t i : {std::size_t{0}, std::size_t{4}, std::size_t{11}}) {  // the others read
+        std::vector<camera::CameraRay> other((*r)->chunks()[i].raw_bytes /
+                                             sizeof(camera::CameraRay));
+        CHECK((*r)->read_chunk(i, other.data()));
+    }
+}
+
+TEST_CASE("cache reader: a spectral cache's records carry integer wavelengths", "[cache]") {
+    camera::CameraRay ray{{0, 0, 0}, {0, 0, -1}, 1.0f, 550.0f};
+    CHECK_FALSE(cache::ray_problem(ray, true));
+    ray.wavelength_nm = 550.5f;
+    CHECK(*cache::ray_problem(ray, true) ==
+          "wavelength 550.5 nm is not an integer in [360, 830] nm");
+    ray.wavelength_nm = 900.0f;
+    CHECK(cache::ray_problem(ray, true));
+    ray.wavelength_nm = 0.0f;
+    CHECK(cache::ray_problem(ray, true));
+    CHECK_FALSE(cache::ray_problem(ray, false));
+    CHECK_FALSE(cache::ray_problem(camera::CameraRay{}, false));  // blocked: all zero
+}
+
+TEST_CASE("cache reader: header fields outside the key are checked too", "[cache]") {
+    struct Case {
+        const char* name;
+        std::size_t offset;
+        std::vector<std::uint8_t> bytes;
+        const char* error;
+    };
+    const Case c = GENERATE(
+        Case{"header-bytes", 12, {0, 4, 0, 0}, "inconsistent header: header_bytes 1024"},
+        Case{"reserved-164", 164, {1}, "inconsistent header: reserved fields are not 0"},
+        Case{"reserved-212", 213, {7}, "inconsistent header: reserved fields are not 0"},
+        Case{"reserved-400", 400, {0xff}, "inconsistent header: reserved fields are not 0"},
+        Case{"name-padding", 56 + 62, {'x'}, "inconsistent header: the lens name is not NUL"},
+        Case{"codec-level", 36, {0xe8, 0x03, 0, 0}, "inconsistent header: zstd level 1000 out"},
+        Case{"tile-size", 192, {8, 0, 0, 0}, "inconsistent header: the chunking (tile_size"},
+        Case{"pass-growth", 200, {2, 0, 0, 0}, "inconsistent header: the chunking"},
+        Case{"max-chunk", 204, {0, 2, 0, 0}, "inconsistent header: the chunking"},
+        Case{"bins-per-chunk", 208, {1, 0, 0, 0}, "inconsistent header: the chunking"},
+        Case{
+            "record-count", 224, {1, 0, 0, 0}, "inconsistent header: 1 records, the key has 30720"},
+        Case{"sensor-z",
+             216,
+             {0, 0, 0, 0, 0, 0, 0xf8, 0x7f},
+             "inconsistent header: a length or "
+             "angle is not a finite number"});
+    CAPTURE(c.name);
+    auto bytes = read_bytes(good_cache());
+    std::copy(c.bytes.begin(), c.bytes.end(),
+              bytes.begin() + static_cast<std::ptrdiff_t>(c.offset));
+    set_header_checksum(bytes);  // a forger's checksum is right
+    CHECK_THAT(open_error(std::string("field-") + c.name + ".lbc", bytes),
+               Catch::Matchers::StartsWith(c.error));
+}
+
+TEST_CASE("bake info: a lens name from the file reaches the terminal escaped", "[cache]") {
+    auto bytes = read_bytes(good_cache());
+    const char name[] = "\x1b]0;owned\x07\x1b[2Jlens";
+    std::fill(bytes.begin() + 56, bytes.begin() + 120, std::uint8_t{0});
+    std::copy(std::begin(name), std::end(name) - 1, bytes.begin() + 56);
+    set_header_checksum(bytes);
+    const fs::path p = temp_dir() / "escape-name.lbc";
+    write_bytes(p, bytes);
+    const std::string cmd = fmt::format("{}/bake info {} 2>&1", LENSBAKE_BIN_DIR, p.string());
+    std::string out;
+    if (FILE* pipe = ::popen(cmd.c_str(), "r")) {
+        char buffer[4096];
+        std::size_t n;
+        while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) out.append(buffer, n);
+        ::pclose(pipe);
+    }
+    INFO(out);
+    CHECK_THAT(out, Catch::Matchers::Contains(
+                        fmt::format("{:<20} {}", "lens", "\\x1b]0;owned\\x07\\x1b[2Jlens (")));
+    CHECK(out.find('\x1b') == std::string::npos);
+    CHECK(out.find('\x07') == std::string::npos);
 }

@@ -90,6 +90,13 @@ std::uint32_t record_bytes_of(camera::SamplePlan layout) {
     return layout == camera::SamplePlan::radial ? kRadialRecordBytes : kRecordBytes;
 }
 
+std::uint32_t radial_bins_per_chunk(const CacheKey& key) {
+    const std::uint64_t bin_bytes =
+        std::uint64_t{key.radial_bundle_size} * record_bytes_of(camera::SamplePlan::radial);
+    return static_cast<std::uint32_t>(std::max<std::uint64_t>(
+        1, kRadialChunkTargetBytes / std::max<std::uint64_t>(bin_bytes, 1)));
+}
+
 CacheHeader make_header(const CacheKey& key, RecordFilter filter, int level, double sensor_z_mm) {
     CacheHeader h;
     h.record_format = record_format_of(key.layout);
@@ -99,11 +106,7 @@ CacheHeader make_header(const CacheKey& key, RecordFilter filter, int level, dou
     h.key = key;
     h.key_hash = cache_key_hash(key);
     h.sensor_z_mm = sensor_z_mm;
-    if (key.layout == camera::SamplePlan::radial) {
-        const std::uint64_t bin_bytes = std::uint64_t{key.radial_bundle_size} * h.record_bytes;
-        h.bins_per_chunk = static_cast<std::uint32_t>(std::max<std::uint64_t>(
-            1, kRadialChunkTargetBytes / std::max<std::uint64_t>(bin_bytes, 1)));
-    }
+    if (key.layout == camera::SamplePlan::radial) h.bins_per_chunk = radial_bins_per_chunk(key);
     const std::vector<ChunkEntry> chunks = plan_chunks(h);
     h.chunk_count = chunks.size();
     h.record_count = 0;

@@ -105,6 +105,8 @@ std::vector<SampleRange> sample_passes(std::uint32_t spp, std::uint32_t first = 
 // (offsets, compressed sizes and checksums left 0), and the header's counts filled in.
 CacheHeader make_header(const CacheKey& key, RecordFilter filter, int level, double sensor_z_mm);
 std::vector<ChunkEntry> plan_chunks(const CacheHeader& header);
+// The radial layout's bins per chunk: max(1, floor(1 MiB / (bundle size x 40 bytes))).
+std::uint32_t radial_bins_per_chunk(const CacheKey& key);
 // plan_chunks(header).size(), without building the list (a reader checks it before trusting it).
 std::uint64_t planned_chunk_count(const CacheHeader& header);
 

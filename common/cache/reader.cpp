@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 #include <zstd.h>
 
+#include "common/cache/record_check.h"
 #include "common/config/input_file.h"
 
 namespace lensbake::cache {
@@ -60,6 +61,38 @@ constexpr std::uint32_t kMaxSpp = 1u << 24;
 constexpr std::uint32_t kMaxBins = 1u << 26;
 constexpr std::uint32_t kMaxBundle = 1u << 20;
 
+bool finite_positive(double v) {
+    return std::isfinite(v) && v > 0.0;
+}
+
+// Bytes [begin, end) of the header are all 0 (reserved fields).
+bool reserved_zero(std::span<const std::uint8_t, kHeaderBytes> head, std::size_t begin,
+                   std::size_t end) {
+    return std::all_of(head.begin() + static_cast<std::ptrdiff_t>(begin),
+                       head.begin() + static_cast<std::ptrdiff_t>(end),
+                       [](std::uint8_t b) { return b == 0; });
+}
+
+// What decode_header does not keep: the header's own size, the reserved fields (0), and the
+// lens name's padding (NULs after the name).
+std::string check_header_bytes(std::span<const std::uint8_t, kHeaderBytes> head) {
+    const std::uint32_t header_bytes = static_cast<std::uint32_t>(head[12]) | (head[13] << 8) |
+                                       (head[14] << 16) |
+                                       (static_cast<std::uint32_t>(head[15]) << 24);
+    if (header_bytes != kHeaderBytes)
+        return fmt::format("header_bytes {}, the format's header has {}", header_bytes,
+                           kHeaderBytes);
+    if (!reserved_zero(head, 164, 168) || !reserved_zero(head, 212, 216) ||
+        !reserved_zero(head, 312, 504))
+        return "reserved fields are not 0";
+    const std::size_t name_begin = 56, name_end = name_begin + kLensNameBytes;
+    std::size_t nul = name_begin;
+    while (nul < name_end && head[nul] != 0) ++nul;
+    if (nul == name_end || !reserved_zero(head, nul, name_end))
+        return "the lens name is not NUL-padded";
+    return {};
+}
+
 std::string check_header_fields(const CacheHeader& h) {
     const CacheKey& k = h.key;
     // pixel caches hold ray32 records, radial caches ray40 (with the stop crossing)
@@ -74,9 +107,15 @@ std::string check_header_fields(const CacheHeader& h) {
         return fmt::format("unknown record filter {}", static_cast<std::uint32_t>(h.filter));
     if (h.codec != ChunkCodec::zstd)
         return fmt::format("unknown codec {}", static_cast<std::uint32_t>(h.codec));
-    if (!(k.sensor_width_mm > 0.0) || !(k.sensor_height_mm > 0.0) || !std::isfinite(k.focus_m) ||
-        !(k.focus_m > 0.0) || k.spp == 0 || k.spp > kMaxSpp)
+    if (h.codec_level < ZSTD_minCLevel() || h.codec_level > ZSTD_maxCLevel())
+        return fmt::format("zstd level {} out of range", h.codec_level);
+    if (!finite_positive(k.sensor_width_mm) || !finite_positive(k.sensor_height_mm) ||
+        !finite_positive(k.focus_m) || k.spp == 0 || k.spp > kMaxSpp)
         return "sensor, focus or sample count out of range";
+    if (!std::isfinite(k.diaphragm_mm) || k.diaphragm_mm < 0.0 || !std::isfinite(h.sensor_z_mm) ||
+        !std::isfinite(k.stop_rotation_deg) || !std::isfinite(k.stop_roundness) ||
+        !std::isfinite(k.radial_bin_width_mm))
+        return "a length or angle is not a finite number";
     switch (k.layout) {
         case camera::SamplePlan::pixel:
             if (k.width == 0 || k.height == 0 || k.width > kMaxResolution ||
@@ -85,7 +124,7 @@ std::string check_header_fields(const CacheHeader& h) {
                 return "pixel layout fields out of range";
             break;
         case camera::SamplePlan::radial:
-            if (!(k.radial_bin_width_mm > 0.0) || k.radial_bin_count == 0 ||
+            if (!finite_positive(k.radial_bin_width_mm) || k.radial_bin_count == 0 ||
                 k.radial_bin_count > kMaxBins || k.radial_bundle_size == 0 ||
                 k.radial_bundle_size > kMaxBundle || h.bins_per_chunk == 0)
                 return "radial layout fields out of range";
@@ -94,6 +133,20 @@ std::string check_header_fields(const CacheHeader& h) {
             return fmt::format("unknown layout {}", static_cast<std::uint32_t>(k.layout));
     }
     if (h.key_hash != cache_key_hash(k)) return "the key hash does not match the key fields";
+    // The chunking is not in the key: it must be the one this format version gives the key
+    // (make_header's), and the record count what the key says.
+    const CacheHeader defaults;
+    const bool radial = k.layout == camera::SamplePlan::radial;
+    if (h.tile_size != defaults.tile_size || h.first_pass_samples != defaults.first_pass_samples ||
+        h.pass_growth != defaults.pass_growth ||
+        h.max_chunk_samples != defaults.max_chunk_samples ||
+        h.bins_per_chunk != (radial ? radial_bins_per_chunk(k) : 0))
+        return "the chunking (tile_size, first_pass_samples, pass_growth, max_chunk_samples, "
+               "bins_per_chunk) is not this format version's";
+    const std::uint64_t records = radial ? std::uint64_t{k.radial_bin_count} * k.radial_bundle_size
+                                         : std::uint64_t{k.width} * k.height * k.spp;
+    if (h.record_count != records)
+        return fmt::format("{} records, the key has {}", h.record_count, records);
     if (h.index_offset != kHeaderBytes || h.index_bytes != h.chunk_count * kIndexEntryBytes)
         return "the index is not where the header says";
     if (h.chunk_count != planned_chunk_count(h))
@@ -147,6 +200,8 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
     const std::span<const std::uint8_t, kHeaderBytes> head_span(head);
     if (stored_header_checksum(head_span) != computed_header_checksum(head_span))
         return error("header checksum mismatch: the header is corrupt");
+    if (const std::string why = check_header_bytes(head_span); !why.empty())
+        return error(fmt::format("inconsistent header: {}", why));
     r->header_ = decode_header(head_span);
     const CacheHeader& h = r->header_;
     if (const std::string why = check_header_fields(h); !why.empty())
@@ -244,9 +299,13 @@ tl::expected<void, std::string> CacheReader::read_chunk(std::size_t i, void* out
         ZSTD_decompressDCtx(dctx.get(), target, c.raw_bytes, *bytes, c.compressed_bytes);
     if (ZSTD_isError(n)) return bad(ZSTD_getErrorName(n));
     if (n != c.raw_bytes) return bad(fmt::format("{} bytes, expected {}", n, c.raw_bytes));
+    const std::size_t count = c.raw_bytes / header_.record_bytes;
     if (header_.filter == RecordFilter::shuffle32)
-        unshuffle_records(target, c.raw_bytes / header_.record_bytes, header_.record_bytes,
-                          records);
+        unshuffle_records(target, count, header_.record_bytes, records);
+    // the checksum says these are the bytes written, not that a correct build wrote them
+    if (auto checked = check_records(header_, records, count); !checked)
+        return tl::unexpected(fmt::format("{}: {}: {}: not a ray a bake writes", path_,
+                                          describe_chunk(i), checked.error()));
     return {};
 }
 

@@ -4,19 +4,23 @@
 //
 // | problem                               | message starts with                                |
 // |---------------------------------------|----------------------------------------------------|
-// | cannot be opened                      | cannot open                                        |
+// | cannot be opened                      | cannot open the lens cache                         |
+// | a FIFO, a device, a directory         | not a regular file (refused before it is read)     |
 // | 0 bytes                               | empty file                                         |
 // | does not start with "LBCACHE\0"       | not a lens cache                                   |
 // | ends inside the header                | truncated: the file ends inside the header         |
 // | another format version                | format version N, this build reads version 2       |
 // | header checksum fails                 | header checksum mismatch                           |
-// | header fields contradict each other   | inconsistent header                                |
+// | header fields contradict each other,  | inconsistent header                                |
+// | or a reserved field is not 0          |                                                    |
 // | shorter than the header says          | truncated: N of M bytes                            |
 // | longer than the header says           | N bytes after the end of the cache                 |
 // | index checksum fails                  | chunk index checksum mismatch                      |
 // | index does not match the layout       | inconsistent chunk index                           |
 // | a chunk's checksum fails (on read)    | chunk I (tile T, samples A-B): checksum mismatch   |
 // | a chunk does not decompress (on read) | chunk I (...): does not decompress                 |
+// | a decoded record is not one a bake    | chunk I (...): record J: why: not a ray a bake     |
+// | writes (record_check.h; on read)      | writes                                             |
 //
 // Whether the cache fits the camera is key_mismatch() (key.h) on header().key. Chunks are read
 // with pread() on demand (nothing is mapped or read ahead); every read verifies the chunk's

@@ -446,7 +446,10 @@ void live_lens_rays(const LiveLens& lens, std::uint64_t seed, int x, int y,
             // the stop's shape where the ray crossed it (a circle: nothing to test)
             if (!lens.aperture.circle && batch.reason[k] == optics::Blocked::none)
                 w *= optics::aperture_transmission(lens.aperture, batch.stop_x[k], batch.stop_y[k]);
-            if (batch.reason[k] != optics::Blocked::none || w == 0.0) {
+            // a ray leaving the front element with dz >= 0 (a grazing exit, trace.h) turns back
+            // past the lens: blocked (camera_ray.h: every camera ray has d.z < 0)
+            if (batch.reason[k] != optics::Blocked::none || w == 0.0 ||
+                !(static_cast<float>(batch.dz[k]) < 0.0f)) {
                 ray = CameraRay{};
                 continue;
             }

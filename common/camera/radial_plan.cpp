@@ -72,7 +72,10 @@ void radial_bundle_entries(const LiveLens& lens, const RadialPlan& plan, std::ui
         for (int k = 0; k < n; ++k) {
             RadialEntry& entry = out[begin + k];
             CameraRay& ray = entry.ray;
-            if (batch.reason[k] != optics::Blocked::none || weight[k] == 0.0) {
+            // a ray leaving the front element with dz >= 0 turns back past the lens: blocked
+            // (camera_ray.h: every camera ray travels toward the object, d.z < 0)
+            if (batch.reason[k] != optics::Blocked::none || weight[k] == 0.0 ||
+                !(static_cast<float>(batch.dz[k]) < 0.0f)) {
                 entry = RadialEntry{};
                 continue;
             }
