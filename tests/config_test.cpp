@@ -15,7 +15,7 @@
 #include "common/optics/aperture_shape.h"
 #include "common/optics/lens_file.h"
 #include "tests/fifo.h"
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake;
 using Catch::Matchers::Contains;

@@ -15,7 +15,7 @@
 
 #include "render/scene/mesh.h"
 #include "tests/fifo.h"
-#include "tests/temp_dir.h"
+#include "tests/test_helpers.h"
 
 using namespace lensbake::render;
 using Catch::Matchers::Contains;
