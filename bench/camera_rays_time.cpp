@@ -1,12 +1,12 @@
 // camera_rays_time: what the camera alone costs in a render -- set-up (make_scene_camera: the
 // lens, its pupil grids or the cache's open and check) and every camera ray of the film, made
-// tile by tile in chunks of kChunk samples on a TBB arena, as render/frame/renderer.cpp asks for them,
-// but not traced into the scene. For the lens cache figures of docs/BENCHMARKS.md:
+// tile by tile in chunks of kChunk samples on a TBB arena, as render/frame/renderer.cpp asks for
+// them, but not traced into the scene. For the lens cache figures of docs/BENCHMARKS.md:
 //   build/bin/camera_rays_time SCENE.json [--camera pinhole] [--cache off|auto|FILE]
 //       [--plan pixel|radial] [--threads N] [--repeat R]
 // Each repeat makes the camera afresh (the live radial plan computes its bundles again). Tiles go
-// in the renderer's order (render/frame/adaptive.h centre_out_order); with a cache, the line ends with
-// its chunk loads and the peak of decompressed records it held.
+// in the renderer's order (render/frame/adaptive.h centre_out_order); with a cache, the line ends
+// with its chunk loads and the peak of decompressed records it held.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -20,26 +20,27 @@
 #include <tbb/task_arena.h>
 #include <CLI/CLI.hpp>
 
+#include "common/camera/camera_options.h"
+#include "render/camera/scene_camera.h"
 #include "render/frame/adaptive.h"
 #include "render/frame/renderer.h"
-#include "render/camera/scene_camera.h"
 #include "render/scene/scene_file.h"
 
 int main(int argc, char** argv) {
     using namespace lensbake;
     using Clock = std::chrono::steady_clock;
     CLI::App app{"camera_rays_time: the camera's share of a render, without the scene"};
-    std::string scene_path, camera_type, plan_name = "pixel";
+    std::string scene_path, plan_name = "pixel";
     render::LensSourceOptions lens_options;
     lens_options.cache = "off";
     int threads = 0, repeat = 3;
     app.add_option("scene", scene_path, "scene file")->required();
-    app.add_option("--camera", camera_type, "camera model")
-        ->check(CLI::IsMember({"realistic", "thinlens", "pinhole"}));
+    camera::CameraOverrides overrides;
+    camera::add_camera_options(app, overrides, camera::kOptionCamera);
     app.add_option("--cache", lens_options.cache, "auto, off or a cache file")
         ->capture_default_str();
     app.add_option("--plan", plan_name, "sample plan")
-        ->check(CLI::IsMember({"pixel", "radial"}))
+        ->check(CLI::IsMember(config::names(camera::kSamplePlanNames)))
         ->capture_default_str();
     app.add_option("--threads", threads, "threads (default: every core)");
     app.add_option("--repeat", repeat, "runs")->capture_default_str();
@@ -53,7 +54,11 @@ int main(int argc, char** argv) {
     }
     camera::CameraConfig& cam = scene->camera;
     const camera::FilmConfig& film = scene->film;
-    if (!camera_type.empty()) cam.type = *config::from_name(camera::kCameraTypeNames, camera_type);
+    if (auto applied = camera::apply_overrides(cam, scene->film, overrides, {}, scene_path);
+        !applied) {
+        fmt::print(stderr, "camera_rays_time: {}\n", applied.error());
+        return 1;
+    }
     if (cam.type != camera::CameraType::realistic) cam.focal_length_mm.reset();
 
     tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
@@ -73,23 +78,23 @@ int main(int argc, char** argv) {
         arena.execute([&] {
             std::atomic<int> next{0};  // tiles in order, as the renderer takes them
             tbb::parallel_for(0, arena.max_concurrency(), [&](int) {
-                    camera::CameraRay rays[render::kChunk];
-                    std::uint64_t n_passed = 0;
-                    for (int i; (i = next.fetch_add(1)) < tiles;) {
-                        const int tile = order[static_cast<std::size_t>(i)];
-                        const int x0 = (tile % tiles_x) * render::kTileSize;
-                        const int y0 = (tile / tiles_x) * render::kTileSize;
-                        for (int y = y0; y < std::min(film.height, y0 + render::kTileSize); ++y)
-                            for (int x = x0; x < std::min(film.width, x0 + render::kTileSize); ++x)
-                                for (int b = 0; b < film.spp; b += render::kChunk) {
-                                    const int n = std::min(render::kChunk, film.spp - b);
-                                    render::camera_rays(*camera, film.seed, x, y,
-                                                        static_cast<std::uint32_t>(b), n, rays);
-                                    for (int k = 0; k < n; ++k) n_passed += rays[k].weight != 0.0f;
-                                }
-                    }
-                    passed += n_passed;
-                });
+                camera::CameraRay rays[render::kChunk];
+                std::uint64_t n_passed = 0;
+                for (int i; (i = next.fetch_add(1)) < tiles;) {
+                    const int tile = order[static_cast<std::size_t>(i)];
+                    const int x0 = (tile % tiles_x) * render::kTileSize;
+                    const int y0 = (tile / tiles_x) * render::kTileSize;
+                    for (int y = y0; y < std::min(film.height, y0 + render::kTileSize); ++y)
+                        for (int x = x0; x < std::min(film.width, x0 + render::kTileSize); ++x)
+                            for (int b = 0; b < film.spp; b += render::kChunk) {
+                                const int n = std::min(render::kChunk, film.spp - b);
+                                render::camera_rays(*camera, film.seed, x, y,
+                                                    static_cast<std::uint32_t>(b), n, rays);
+                                for (int k = 0; k < n; ++k) n_passed += rays[k].weight != 0.0f;
+                            }
+                }
+                passed += n_passed;
+            });
         });
         const auto t2 = Clock::now();
         const double setup_s = std::chrono::duration<double>(t1 - t0).count();

@@ -22,13 +22,14 @@
 #include "common/cache/key.h"
 #include "common/cache/writer.h"
 #include "common/camera/camera_config.h"
+#include "common/camera/camera_overrides.h"
 #include "common/camera/live_lens.h"
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
-#include "render/camera/lens_source.h"
 #include "render/bench/plot_svg.h"
-#include "render/frame/renderer.h"
+#include "render/camera/lens_source.h"
 #include "render/camera/scene_camera.h"
+#include "render/frame/renderer.h"
 #include "render/scene/scene_file.h"
 
 namespace lensbake::render {
@@ -376,11 +377,11 @@ tl::expected<BenchScene, std::string> load_bench_scene(const std::string& path, 
             "{}: camera.lens: the bench compares cameras against the lens's image; this scene "
             "names no lens",
             path));
-    // the sensor keeps its width; its height follows the image (square pixels), as --width does
-    const double aspect = static_cast<double>(s.film.height) / s.film.width;
-    s.film.width = width;
-    s.film.height = std::max(1, static_cast<int>(std::lround(width * aspect)));
-    s.camera.sensor_height_mm = s.camera.sensor_width_mm * s.film.height / s.film.width;
+    // --width as render applies it: the film keeps its aspect (camera/camera_overrides.h)
+    camera::FilmOverrides film;
+    film.width = width;
+    if (auto applied = camera::apply_overrides(s.camera, s.film, {}, film, path); !applied)
+        return tl::unexpected(applied.error());
     s.camera.focal_length_mm.reset();  // pinhole / thin lens take the lens's EFL
     b.film = s.film;
     return b;

@@ -14,11 +14,19 @@
 #include <glm/vec3.hpp>
 
 #include "common/camera/camera_config.h"
+#include "common/config/names.h"
 #include "render/scene/mesh.h"
 
 namespace lensbake::render {
 
 enum class MaterialKind { diffuse, mirror, glossy, emissive };
+
+inline constexpr config::NameTable<MaterialKind, 4> kMaterialKindNames{{
+    {MaterialKind::diffuse, "diffuse"},
+    {MaterialKind::mirror, "mirror"},
+    {MaterialKind::glossy, "glossy"},
+    {MaterialKind::emissive, "emissive"},
+}};
 
 // One flat struct for every kind: the integrator reads it per hit without a visit.
 struct Material {
@@ -85,6 +93,11 @@ using Light = std::variant<PointLight, QuadLight, SphereLight, EnvironmentLight>
 // --- participating media (docs/scene-format.md, "volumes") --------------------------------------
 
 enum class PhaseKind { isotropic, henyey_greenstein };
+
+inline constexpr config::NameTable<PhaseKind, 2> kPhaseKindNames{{
+    {PhaseKind::isotropic, "isotropic"},
+    {PhaseKind::henyey_greenstein, "henyey_greenstein"},
+}};
 
 // What a medium does at a point of unit density. Extinction is grey (one free-flight distance
 // serves all three channels); the scattered fraction sigma_s / sigma_t is a colour.

@@ -53,8 +53,7 @@ struct Reader {
             JsonFields f(value, scene.file, fmt::format("materials.{}", config::printable(name)));
             Material m;
             m.name = name;
-            const int kind = f.choice("type", {"diffuse", "mirror", "glossy", "emissive"}, -1);
-            if (kind >= 0) m.kind = static_cast<MaterialKind>(kind);
+            if (const auto kind = f.choice("type", kMaterialKindNames, std::nullopt)) m.kind = *kind;
             switch (m.kind) {
                 case MaterialKind::diffuse:
                     m.albedo = to_float(f.color("albedo", glm::dvec3(0.8), 1.0));
@@ -362,8 +361,8 @@ struct Reader {
                                           "albedo and {}, in 1/m)",
                                           extinction_key));
         }
-        const int phase = f.choice("phase", {"isotropic", "henyey_greenstein"}, 0);
-        if (phase >= 0) o.phase = static_cast<PhaseKind>(phase);
+        if (const auto phase = f.choice("phase", kPhaseKindNames, PhaseKind::isotropic))
+            o.phase = *phase;
         if (const json* g = f.get("g")) {
             if (o.phase != PhaseKind::henyey_greenstein)
                 f.fail("g", "only the henyey_greenstein phase function takes g");
