@@ -26,6 +26,11 @@ set(LENSBAKE_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conv
 if(LENSBAKE_NATIVE)
     list(APPEND LENSBAKE_FLAGS -march=native)
 endif()
+# clang (the fuzz build): the batched tracer (common/optics/trace.cpp) joins lane conditions with
+# `&` on bools on purpose (no branch per lane); gcc has no such warning.
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    list(APPEND LENSBAKE_FLAGS -Wno-bitwise-instead-of-logical)
+endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -DNDEBUG")
 

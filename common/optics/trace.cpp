@@ -598,7 +598,7 @@ LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES void trace_lanes_to_object(const TraceLens
         for (int l = 0; l < N; ++l) {
             const bool passing = status[l] == kPassing;
             const bool goes_on = passing & (reason[l] == kPassing);
-            stopped_at[l] = passing & (reason[l] != kPassing) ? i : stopped_at[l];
+            stopped_at[l] = (passing & (reason[l] != kPassing)) ? i : stopped_at[l];
             status[l] = passing ? reason[l] : status[l];
             ox[l] = goes_on ? px[l] : ox[l];
             oy[l] = goes_on ? py[l] : oy[l];

@@ -11,8 +11,6 @@ namespace lensbake::render {
 
 namespace {
 
-constexpr float kInfinity = std::numeric_limits<float>::infinity();
-
 // The first dimension of (stream, medium)'s random numbers.
 inline std::uint32_t first_dim(const Media& media, std::uint32_t stream, std::uint32_t medium) {
     const std::uint64_t slot =
