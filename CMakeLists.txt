@@ -40,6 +40,21 @@ if(LENSBAKE_SANITIZE)
     add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer (fuzz/CMakeLists.txt): every target is compiled with the fuzzer's coverage
+# instrumentation and ASan + UBSan, so that the search is steered by the library code the fuzz
+# targets link; only the fuzz targets link libFuzzer itself (-fsanitize=fuzzer, which brings its
+# main()), everything else links the sanitizer runtimes alone.
+if(LENSBAKE_FUZZ)
+    if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+        message(FATAL_ERROR "LENSBAKE_FUZZ needs clang for libFuzzer (the `fuzz` preset uses "
+                            "clang++)")
+    endif()
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                        -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+                        -fsanitize-ignorelist=${CMAKE_SOURCE_DIR}/fuzz/sanitizer-ignorelist.txt)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+
 # --- dependencies (Debian packages; scripts/setup-deps installs them) ----------------------
 find_package(glm REQUIRED)
 find_package(fmt REQUIRED)

@@ -1,21 +1,11 @@
-# libFuzzer targets (clang only):
+# libFuzzer targets (clang only; the top-level CMakeLists.txt compiles every target with the
+# coverage instrumentation and ASan + UBSan when LENSBAKE_FUZZ is ON):
 #   cmake --preset fuzz && cmake --build build-fuzz -j2 --target lens_parser_fuzz
-#   build-fuzz/bin/lens_parser_fuzz build-fuzz/corpus fuzz/corpus -max_total_time=600
-# (new inputs go to the first directory; fuzz/corpus holds the checked-in seeds).
-if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-    message(FATAL_ERROR "LENSBAKE_FUZZ needs clang for libFuzzer (the `fuzz` preset uses clang++)")
-endif()
+#
+# Each target links the library targets everything else links, so that a new source file in the
+# library never breaks the fuzz build; only the fuzz executables link libFuzzer (its main()).
 
-set(LENSBAKE_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-    -fno-omit-frame-pointer)
-
-# The parser's sources are compiled into the target instead of linking lensbake_common: that way
-# libFuzzer's coverage instrumentation reaches them (it steers the search), and the target does
-# not depend on the rest of the library building under clang.
-add_executable(lens_parser_fuzz lens_parser_fuzz.cpp
-    ${CMAKE_SOURCE_DIR}/common/optics/lens_file.cpp
-    ${CMAKE_SOURCE_DIR}/common/optics/prescription.cpp)
-target_include_directories(lens_parser_fuzz PRIVATE ${CMAKE_SOURCE_DIR})
-target_compile_options(lens_parser_fuzz PRIVATE ${LENSBAKE_FLAGS} ${LENSBAKE_FUZZ_FLAGS})
-target_link_options(lens_parser_fuzz PRIVATE ${LENSBAKE_FUZZ_FLAGS})
-target_link_libraries(lens_parser_fuzz PRIVATE fmt::fmt tl::expected)
+# lens_parser_fuzz: lens files (pbrt .dat and native .lens) through optics::parse_lens()
+add_executable(lens_parser_fuzz lens_parser_fuzz.cpp)
+target_link_libraries(lens_parser_fuzz PRIVATE lensbake_common)
+target_link_options(lens_parser_fuzz PRIVATE -fsanitize=fuzzer)
