@@ -1,6 +1,6 @@
 # libFuzzer targets (clang only; the top-level CMakeLists.txt compiles every target with the
 # coverage instrumentation and ASan + UBSan when LENSBAKE_FUZZ is ON):
-#   cmake --preset fuzz && cmake --build build-fuzz -j2 --target lens_parser_fuzz
+#   cmake --preset fuzz && cmake --build build-fuzz -j2 --target lens_parser_fuzz scene_file_fuzz
 #
 # Each target links the library targets everything else links, so that a new source file in the
 # library never breaks the fuzz build; only the fuzz executables link libFuzzer (its main()).
@@ -9,3 +9,15 @@
 add_executable(lens_parser_fuzz lens_parser_fuzz.cpp)
 target_link_libraries(lens_parser_fuzz PRIVATE lensbake_common)
 target_link_options(lens_parser_fuzz PRIVATE -fsanitize=fuzzer)
+
+# scene_file_fuzz: scene files (JSON) through render::parse_scene()
+add_executable(scene_file_fuzz scene_file_fuzz.cpp)
+target_link_libraries(scene_file_fuzz PRIVATE lensbake_render)
+target_link_options(scene_file_fuzz PRIVATE -fsanitize=fuzzer)
+
+# The scene fuzzer's seeds, scenes/*.json, as a list for -seed_inputs=@build-fuzz/seeds-scene.txt
+# (comma-separated, no newline): the folder itself would also seed it with the .vdb files the
+# build writes into scenes/volumes/ (libFuzzer reads folders recursively).
+file(GLOB LENSBAKE_SCENE_SEEDS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/scenes/*.json)
+list(JOIN LENSBAKE_SCENE_SEEDS "," LENSBAKE_SCENE_SEED_LIST)
+file(WRITE ${CMAKE_BINARY_DIR}/seeds-scene.txt "${LENSBAKE_SCENE_SEED_LIST}")
