@@ -1,6 +1,6 @@
 # libFuzzer targets (clang only; the top-level CMakeLists.txt compiles every target with the
-# coverage instrumentation and ASan + UBSan when LENSBAKE_FUZZ is ON):
-#   cmake --preset fuzz && cmake --build build-fuzz -j2 --target lens_parser_fuzz scene_file_fuzz
+# coverage instrumentation and ASan + UBSan when LENSBAKE_FUZZ is ON). fuzz/README.md has the
+# commands: build, replay the seeds (what scripts/test does), run.
 #
 # Each target links the library targets everything else links, so that a new source file in the
 # library never breaks the fuzz build; only the fuzz executables link libFuzzer (its main()).
@@ -14,6 +14,9 @@ target_link_options(lens_parser_fuzz PRIVATE -fsanitize=fuzzer)
 add_executable(scene_file_fuzz scene_file_fuzz.cpp)
 target_link_libraries(scene_file_fuzz PRIVATE lensbake_render)
 target_link_options(scene_file_fuzz PRIVATE -fsanitize=fuzzer)
+
+# where the long runs keep the inputs they find (fuzz/README.md); libFuzzer wants them to exist
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene)
 
 # The scene fuzzer's seeds, scenes/*.json, as a list for -seed_inputs=@build-fuzz/seeds-scene.txt
 # (comma-separated, no newline): the folder itself would also seed it with the .vdb files the
