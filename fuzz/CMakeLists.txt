@@ -18,9 +18,11 @@ target_link_options(scene_file_fuzz PRIVATE -fsanitize=fuzzer)
 # where the long runs keep the inputs they find (fuzz/README.md); libFuzzer wants them to exist
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene)
 
-# The scene fuzzer's seeds, scenes/*.json, as a list for -seed_inputs=@build-fuzz/seeds-scene.txt
-# (comma-separated, no newline): the folder itself would also seed it with the .vdb files the
-# build writes into scenes/volumes/ (libFuzzer reads folders recursively).
-file(GLOB LENSBAKE_SCENE_SEEDS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/scenes/*.json)
+# The scene fuzzer's seeds, scenes/*.json and its past findings (tests/data/fuzz-crashes/), as a
+# list for -seed_inputs=@build-fuzz/seeds-scene.txt (comma-separated, no newline): the scenes
+# folder itself would also seed it with the .vdb files the build writes into scenes/volumes/
+# (libFuzzer reads folders recursively).
+file(GLOB LENSBAKE_SCENE_SEEDS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/scenes/*.json
+     ${CMAKE_SOURCE_DIR}/tests/data/fuzz-crashes/scene_file_fuzz/*)
 list(JOIN LENSBAKE_SCENE_SEEDS "," LENSBAKE_SCENE_SEED_LIST)
 file(WRITE ${CMAKE_BINARY_DIR}/seeds-scene.txt "${LENSBAKE_SCENE_SEED_LIST}")
