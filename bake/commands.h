@@ -2,7 +2,11 @@
 // The `bake` subcommands. Each lives in bake/<name>.cpp and registers itself on the app;
 // its callback does the work and sets the process's exit code through `exit_code`.
 
+#include <string>
+
 #include <CLI/CLI.hpp>
+
+#include "common/config/search_path.h"
 
 namespace lensbake::bake {
 
@@ -11,5 +15,12 @@ void add_trace_command(CLI::App& app, int& exit_code);
 void add_diagram_command(CLI::App& app, int& exit_code);
 void add_cache_command(CLI::App& app, int& exit_code);
 void add_info_command(CLI::App& app, int& exit_code);
+
+// A lens file named on the command line: the working folder, then the search path
+// (docs/search-path.md); as given when it is nowhere, so that the reader's error names it.
+inline std::string find_lens_file(const std::string& given) {
+    const std::string found = config::resolve_data_path(given, ".");
+    return found.empty() ? given : found;
+}
 
 }  // namespace lensbake::bake

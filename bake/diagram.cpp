@@ -63,7 +63,7 @@ tl::expected<void, std::string> run_diagram(const DiagramArgs& args) {
     if (ext != ".svg")
         return tl::unexpected(
             fmt::format("--out: {}: the diagram is SVG: give a .svg file name", args.out_path));
-    const auto lens = optics::load_lens(args.lens_path);
+    const auto lens = optics::load_lens(find_lens_file(args.lens_path));
     if (!lens) return tl::unexpected(lens.error());
     optics::DiagramOptions options;
     options.focus_m = args.focus_m;

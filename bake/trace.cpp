@@ -196,7 +196,7 @@ private:
 
 // Exit code: 0, or 1 when the lens could not be read, a line was malformed or output failed.
 int run_trace(const std::string& lens_path) {
-    const auto lens = optics::load_lens(lens_path);
+    const auto lens = optics::load_lens(find_lens_file(lens_path));
     if (!lens) {
         fmt::print(stderr, "bake trace: {}\n", lens.error());
         return 1;

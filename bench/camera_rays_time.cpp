@@ -21,6 +21,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/camera/camera_options.h"
+#include "common/config/cli.h"
 #include "render/camera/scene_camera.h"
 #include "render/frame/adaptive.h"
 #include "render/frame/renderer.h"
@@ -44,7 +45,8 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_option("--threads", threads, "threads (default: every core)");
     app.add_option("--repeat", repeat, "runs")->capture_default_str();
-    CLI11_PARSE(app, argc, argv);
+    if (const auto done = lensbake::config::parse_command_line(app, argc, argv, "camera_rays_time"))
+        return *done;
     lens_options.plan = *config::from_name(camera::kSamplePlanNames, plan_name);
 
     auto scene = render::load_scene(scene_path);

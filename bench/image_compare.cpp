@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
+#include "common/config/cli.h"
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
 
@@ -18,7 +19,8 @@ int main(int argc, char** argv) {
     std::vector<std::string> image_paths;
     app.add_option("reference", reference_path, "reference image (.exr or .pfm)")->required();
     app.add_option("images", image_paths, "images to compare (.exr or .pfm)")->required();
-    CLI11_PARSE(app, argc, argv);
+    if (const auto done = lensbake::config::parse_command_line(app, argc, argv, "image_compare"))
+        return *done;
 
     const auto reference = image::read_image(reference_path);
     if (!reference) {

@@ -13,10 +13,11 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include "common/camera/live_lens.h"
+#include "common/config/cli.h"
 
 using namespace lensbake;
 
@@ -63,7 +64,8 @@ int main(int argc, char** argv) {
     app.add_option("--fstop", fstops, "f-numbers (0 = the lens file's aperture)");
     app.add_option("--svg", svg_path, "write the curves as SVG");
     app.add_option("--lattice", lattice, "quadrature points per side");
-    CLI11_PARSE(app, argc, argv);
+    if (const auto done = lensbake::config::parse_command_line(app, argc, argv, "lens_falloff"))
+        return *done;
 
     constexpr int kRadii = 25;
     std::vector<std::vector<double>> curves;
@@ -116,31 +118,35 @@ int main(int argc, char** argv) {
             "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
             "fill=\"white\"/>\n",
             w, h);
-        svg += fmt::format("<text x=\"{}\" y=\"18\">Relative illumination, {} focused at {} m"
-                           "</text>\n",
-                           l, lens_path, focus_m);
+        svg += fmt::format(
+            "<text x=\"{}\" y=\"18\">Relative illumination, {} focused at {} m"
+            "</text>\n",
+            l, lens_path, focus_m);
         for (int k = 0; k <= 10; k += 2) {
             const double v = k / 10.0;
-            svg += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" "
-                               "stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1f}\" "
-                               "text-anchor=\"end\">{:.1f}</text>\n",
-                               l, py(v), w - rm, py(v), l - 6, py(v) + 4, v);
+            svg += fmt::format(
+                "<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" "
+                "stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1f}\" "
+                "text-anchor=\"end\">{:.1f}</text>\n",
+                l, py(v), w - rm, py(v), l - 6, py(v) + 4, v);
         }
         for (int k = 0; k <= 4; ++k) {
             const double r = field_mm * k / 4;
             svg += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:.1f}</text>\n",
                                px(r), h - b + 16, r);
         }
-        svg += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">sensor radius (mm); "
-                           "the right end is the sensor corner</text>\n",
-                           (l + w - rm) / 2, h - 12);
+        svg += fmt::format(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">sensor radius (mm); "
+            "the right end is the sensor corner</text>\n",
+            (l + w - rm) / 2, h - 12);
         auto polyline = [&](const std::vector<double>& c, const char* colour, const char* dash) {
             std::string pts;
             for (int i = 0; i < kRadii; ++i)
                 pts += fmt::format("{:.1f},{:.1f} ", px(field_mm * i / (kRadii - 1)), py(c[i]));
-            return fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" "
-                               "stroke-dasharray=\"{}\" points=\"{}\"/>\n",
-                               colour, dash, pts);
+            return fmt::format(
+                "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" "
+                "stroke-dasharray=\"{}\" points=\"{}\"/>\n",
+                colour, dash, pts);
         };
         for (size_t k = 0; k < curves.size(); ++k) {
             svg += polyline(curves[k], colours[k % 5], "none");

@@ -18,6 +18,7 @@
 
 #include "bench/lens_rays.h"
 #include "bench/lens_stress.h"
+#include "common/config/cli.h"
 
 using namespace lensbake;
 
@@ -87,7 +88,8 @@ int main(int argc, char** argv) {
     app.add_option("--seed", options.seed, "Seed of the ray streams (default 1)");
     app.add_option("--lens", lens_files,
                    "Lens files (default: the reference lenses in lenses/ and two synthetic ones)");
-    CLI11_PARSE(app, argc, argv);
+    if (const auto done = lensbake::config::parse_command_line(app, argc, argv, "lens_stress"))
+        return *done;
 
     struct Job {
         std::string name;

@@ -225,3 +225,23 @@ TEST_CASE("search path: LENSBAKE_LENS_PATH finds a lens by its bare name", "[con
     CHECK(with.exit_code == 0);
     CHECK_THAT(with.output, Contains((folder / "mine.lens").string()));
 }
+
+TEST_CASE("search path: bake's lens arguments resolve from any folder", "[config][cli]") {
+    // from a folder without lenses/: the data folder's lens, for every command that takes one
+    const fs::path svg = temp_dir() / "tele.svg";
+    const auto diagram = testing::run_command(
+        fmt::format("cd {} && {}/bake diagram lenses/telephoto-250mm.lens -o {}",
+                    temp_dir().string(), LENSBAKE_BIN_DIR, svg.string()));
+    CAPTURE(diagram.output);
+    CHECK(diagram.exit_code == 0);
+    CHECK(fs::exists(svg));
+    const auto trace = testing::run_command(
+        fmt::format("cd {} && echo '0 0 60 0 0 -1' | {}/bake trace lenses/telephoto-250mm.lens",
+                    temp_dir().string(), LENSBAKE_BIN_DIR));
+    CAPTURE(trace.output);
+    CHECK_THAT(trace.output, !Contains("cannot open"));
+    const auto inspect =
+        testing::run_command(fmt::format("cd {} && {}/bake inspect lenses/telephoto-250mm.lens",
+                                         temp_dir().string(), LENSBAKE_BIN_DIR));
+    CHECK(inspect.exit_code == 0);
+}

@@ -24,6 +24,7 @@
 #include "common/camera/camera_config.h"
 #include "common/camera/camera_overrides.h"
 #include "common/camera/live_lens.h"
+#include "common/config/cli.h"
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
 #include "render/bench/plot_svg.h"
@@ -38,36 +39,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // ===== modes ====================================================================================
-
-const char* to_string(BenchMode mode) {
-    switch (mode) {
-        case BenchMode::pinhole:
-            return "pinhole";
-        case BenchMode::thin_lens:
-            return "thinlens";
-        case BenchMode::live_pixel:
-            return "live-pixel";
-        case BenchMode::live_radial:
-            return "live-radial";
-        case BenchMode::cached_pixel:
-            return "cached-pixel";
-        case BenchMode::cached_radial:
-            return "cached-radial";
-        case BenchMode::adaptive_live_pixel:
-            return "adaptive-live-pixel";
-        case BenchMode::adaptive_cached_pixel:
-            return "adaptive-cached-pixel";
-        case BenchMode::adaptive_cached_radial:
-            return "adaptive-cached-radial";
-    }
-    return "?";
-}
-
-std::optional<BenchMode> bench_mode_from_string(std::string_view name) {
-    for (BenchMode m : kAllBenchModes)
-        if (name == to_string(m)) return m;
-    return std::nullopt;
-}
 
 bool is_adaptive(BenchMode mode) {
     return mode == BenchMode::adaptive_live_pixel || mode == BenchMode::adaptive_cached_pixel ||
@@ -1060,11 +1031,7 @@ int bench_command(int argc, char** argv) {
     app.add_option("--threads", threads, "renderer threads (default: every core)")
         ->check(CLI::Range(1, 4096));
     app.add_flag("--keep-caches", keep_caches, "keep the baked caches in OUT/caches");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e) == 0 ? 0 : 1;
-    }
+    if (const auto done = config::parse_command_line(app, argc, argv, "render bench")) return *done;
     const auto fail = [](const std::string& m) {
         fmt::print(stderr, "render bench: {}\n", m);
         return 1;
@@ -1093,7 +1060,8 @@ int bench_command(int argc, char** argv) {
             const auto m = bench_mode_from_string(n);
             if (!m) {
                 std::string valid;
-                for (BenchMode v : kAllBenchModes) valid += fmt::format(" {}", to_string(v));
+                for (std::string_view v : config::names(kBenchModeNames))
+                    valid += fmt::format(" {}", v);
                 return fail(fmt::format("--modes: unknown mode \"{}\" (valid:{})", n, valid));
             }
             s.modes.push_back(*m);

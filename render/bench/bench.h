@@ -76,6 +76,7 @@
 #include <tl/expected.hpp>
 
 #include "common/camera/radial_plan.h"
+#include "common/config/names.h"
 
 namespace lensbake::render {
 
@@ -91,18 +92,31 @@ enum class BenchMode {
     adaptive_cached_radial,
 };
 
-inline constexpr std::array kAllBenchModes = {BenchMode::pinhole,
-                                              BenchMode::thin_lens,
-                                              BenchMode::live_pixel,
-                                              BenchMode::live_radial,
-                                              BenchMode::cached_pixel,
-                                              BenchMode::cached_radial,
-                                              BenchMode::adaptive_live_pixel,
-                                              BenchMode::adaptive_cached_pixel,
-                                              BenchMode::adaptive_cached_radial};
+// Each mode's name (the CSV's, the plots' and --modes'), in the order the bench runs them.
+inline constexpr config::NameTable<BenchMode, 9> kBenchModeNames{{
+    {BenchMode::pinhole, "pinhole"},
+    {BenchMode::thin_lens, "thinlens"},
+    {BenchMode::live_pixel, "live-pixel"},
+    {BenchMode::live_radial, "live-radial"},
+    {BenchMode::cached_pixel, "cached-pixel"},
+    {BenchMode::cached_radial, "cached-radial"},
+    {BenchMode::adaptive_live_pixel, "adaptive-live-pixel"},
+    {BenchMode::adaptive_cached_pixel, "adaptive-cached-pixel"},
+    {BenchMode::adaptive_cached_radial, "adaptive-cached-radial"},
+}};
 
-const char* to_string(BenchMode mode);  // the names in the table above
-std::optional<BenchMode> bench_mode_from_string(std::string_view name);
+inline constexpr std::array<BenchMode, kBenchModeNames.size()> kAllBenchModes = [] {
+    std::array<BenchMode, kBenchModeNames.size()> all{};
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = kBenchModeNames[i].value;
+    return all;
+}();
+
+inline const char* to_string(BenchMode mode) {
+    return config::name_of(kBenchModeNames, mode).data();  // the table's literals end in NUL
+}
+inline std::optional<BenchMode> bench_mode_from_string(std::string_view name) {
+    return config::from_name(kBenchModeNames, name);
+}
 bool is_adaptive(BenchMode mode);
 bool is_realistic(BenchMode mode);
 std::optional<camera::SamplePlan> cache_layout(BenchMode mode);  // the cache it reads, if any
