@@ -64,7 +64,10 @@ tl::expected<void, std::string> apply(InspectArgs& args) {
     cam.type = camera::CameraType::realistic;
     camera::FilmConfig film;
     camera::sensor_follows_film(cam, film);
-    auto applied = camera::apply_overrides(cam, film, args.overrides, {}, "the command line");
+    // the focus is inspect's own (paraxial, infinity allowed), not a camera's set-up
+    camera::CameraOverrides overrides = args.overrides;
+    overrides.focus_m.reset();
+    auto applied = camera::apply_overrides(cam, film, overrides, {}, "the command line");
     if (!applied) return tl::unexpected(applied.error());
     args.lens_path = cam.lens_path;
     args.focus_m = args.overrides.focus_m;
@@ -264,9 +267,9 @@ void add_inspect_command(CLI::App& app, int& exit_code) {
                            "Paraxial data of a lens: focal length, cardinal points, stop, pupils, "
                            "f-number; with --focus the sensor position");
     cmd->add_option("lens", args->overrides.lens, "Lens file (.lens or pbrt .dat)")->required();
-    camera::add_camera_options(
-        *cmd, args->overrides,
-        camera::kOptionFocus | camera::kOptionAperture | camera::kOptionShape);
+    camera::add_camera_options(*cmd, args->overrides,
+                               camera::kOptionFocus | camera::kOptionFocusAtInfinity |
+                                   camera::kOptionAperture | camera::kOptionShape);
     cmd->add_flag("--json", args->json, "Print the data as one JSON object");
     cmd->callback([args, &exit_code] {
         try {

@@ -144,7 +144,8 @@ TEST_CASE("command line: usage errors exit with 1 and suggest the option", "[con
     const std::string scene = std::string(LENSBAKE_SOURCE_DIR) + "/scenes/default.json";
     const auto c = GENERATE_COPY(
         Case{"render", scene + " --foccus 3", "did you mean --focus?"},
-        Case{"render", scene + " --focus -1", "expected a positive number or inf, got \"-1\""},
+        Case{"render", scene + " --focus -1", "expected a positive number, got \"-1\""},
+        Case{"render", scene + " --focus inf", "expected a positive number, got \"inf\""},
         Case{"render", scene + " --fstop 1e999", "expected a positive number, got \"1e999\""},
         Case{"render", scene + " --seed -1", "expected an integer from 0 to"},
         Case{"render", scene + " --cache aoto", "neither auto, off nor an existing cache file"},
@@ -240,8 +241,11 @@ TEST_CASE("search path: bake's lens arguments resolve from any folder", "[config
                     temp_dir().string(), LENSBAKE_BIN_DIR));
     CAPTURE(trace.output);
     CHECK_THAT(trace.output, !Contains("cannot open"));
-    const auto inspect =
-        testing::run_command(fmt::format("cd {} && {}/bake inspect lenses/telephoto-250mm.lens",
-                                         temp_dir().string(), LENSBAKE_BIN_DIR));
+    // inspect's own focus may be at infinity (paraxial), which no camera set-up takes
+    const auto inspect = testing::run_command(
+        fmt::format("cd {} && {}/bake inspect lenses/telephoto-250mm.lens --focus inf",
+                    temp_dir().string(), LENSBAKE_BIN_DIR));
+    CAPTURE(inspect.output);
     CHECK(inspect.exit_code == 0);
+    CHECK_THAT(inspect.output, Contains("infinity"));
 }

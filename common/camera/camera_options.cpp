@@ -32,10 +32,14 @@ std::vector<CLI::Option*> add_camera_options(CLI::App& app, CameraOverrides& o,
     }
     if (which & kOptionLens)
         keep(app.add_option("--lens", o.lens, "lens file (.lens or pbrt .dat)"));
-    if (which & kOptionFocus)
+    if (which & kOptionFocus) {
+        const bool infinity = (which & kOptionFocusAtInfinity) != 0;
         keep(app.add_option("--focus", o.focus_m,
-                            "focus distance from the sensor plane, metres (inf: infinity)")
-                 ->check(positive_number(true)));
+                            infinity
+                                ? "focus distance from the sensor plane, metres (inf: infinity)"
+                                : "focus distance from the sensor plane, metres")
+                 ->check(positive_number(infinity)));
+    }
     if (which & kOptionAperture) {
         CLI::Option* aperture =
             keep(app.add_option("--aperture-mm", o.aperture_mm,

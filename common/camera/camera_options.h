@@ -7,7 +7,7 @@
 // |----------------------|------|-------------------------|-------------------------------------|
 // | --camera             |      | realistic, thinlens, pinhole | the camera model               |
 // | --lens               |      | a file                  | lens file (.lens or pbrt .dat)      |
-// | --focus              | m    | > 0, or inf             | sensor plane to the plane in focus  |
+// | --focus              | m    | > 0 (inspect: or inf)   | sensor plane to the plane in focus  |
 // | --aperture-mm        | mm   | > 0 (not with --fstop)  | diaphragm (thin lens: lens) diameter|
 // | --fstop              |      | > 0                     | f-number                            |
 // | --sensor             | mm   | WxH, both > 0           | sensor size                         |
@@ -41,7 +41,8 @@ enum CameraOption : std::uint32_t {
     kOptionAperture = 1u << 3,  // --aperture-mm, --fstop
     kOptionSensor = 1u << 4,    // --sensor
     kOptionShape = 1u << 5,  // --blades, --aperture-rotation, --aperture-roundness, --aperture-mask
-    kOptionSpectral = 1u << 6,  // --spectral
+    kOptionSpectral = 1u << 6,         // --spectral
+    kOptionFocusAtInfinity = 1u << 7,  // --focus also takes inf (bake inspect: paraxial focus)
     kOptionsLensSetup = kOptionLens | kOptionFocus | kOptionAperture | kOptionSensor |
                         kOptionShape | kOptionSpectral,
 };
