@@ -16,11 +16,8 @@ namespace {
 
 using json = nlohmann::json;
 using config::describe_json;
+using config::is_finite_number;
 using config::JsonFields;
-
-bool is_finite_number(const json& v) {
-    return v.is_number() && std::isfinite(v.get<double>());
-}
 
 }  // namespace
 

@@ -31,10 +31,6 @@ std::pair<size_t, size_t> line_col(std::string_view text, size_t byte) {
     return {line, col};
 }
 
-bool is_finite_number(const json& v) {
-    return v.is_number() && std::isfinite(v.get<double>());
-}
-
 // Finds where parsing stops and the key path it stopped in: nlohmann's DOM parser throws
 // out_of_range (406, a number like 1e999 that overflows a double) without a position, but its
 // SAX interface reports one. Run only after the DOM parse failed so.
@@ -161,6 +157,10 @@ tl::expected<json, std::string> load_json(const std::string& path) {
     const auto text = read_input_file(path, kMaxSceneFileBytes, "scene file");
     if (!text) return tl::unexpected(text.error());
     return parse_json(*text, path);
+}
+
+bool is_finite_number(const json& value) {
+    return value.is_number() && std::isfinite(value.get<double>());
 }
 
 std::string describe_json(const json& value) {

@@ -31,6 +31,10 @@ tl::expected<nlohmann::json, std::string> load_json(const std::string& path);
 // "an object", "null", "true"/"false".
 std::string describe_json(const nlohmann::json& value);
 
+// A JSON number that is finite (JSON has no inf or NaN, but a number beyond double's range
+// would read as one).
+bool is_finite_number(const nlohmann::json& value);
+
 // A closed interval [lo, hi] (or (lo, hi] when lo_open) for messages and checks; `unit` follows
 // it in messages ("expected a number in (0, 1e6] m, got 1e+300").
 struct Range {
