@@ -153,7 +153,9 @@ int run(int argc, char** argv) {
             ->capture_default_str();
     app.add_option("--cache-dir", cache_dir,
                    "where --cache auto looks (default: LENSBAKE_CACHE_DIR, else caches/)");
-    auto* plan_option = app.add_option("--plan", plan_name, "realistic camera's sample plan")
+    auto* plan_option = app.add_option("--plan", plan_name,
+                                       "realistic camera's sample plan (a --cache FILE has its "
+                                       "own)")
                             ->check(CLI::IsMember(config::names(camera::kSamplePlanNames)))
                             ->capture_default_str();
     // adaptive sampling (render/frame/adaptive.h, docs/adaptive-sampling.md)
@@ -229,10 +231,9 @@ int run(int argc, char** argv) {
     lens_options.plan_given = plan_option->count() > 0;
     lens_options.plan = *config::from_name(camera::kSamplePlanNames, plan_name);
     lens_options.cached.bake_command = fmt::format(
-        "{} cache --scene {}{}{}", config::shell_quote(config::sibling_program("bake")),
+        "{} cache --scene {}{}", config::shell_quote(config::sibling_program("bake")),
         config::shell_quote(std::filesystem::absolute(scene.file).lexically_normal().string()),
-        override_arguments(camera_overrides, film_overrides, cam),
-        lens_options.plan == camera::SamplePlan::radial ? " --layout radial" : "");
+        override_arguments(camera_overrides, film_overrides, cam));  // the layout: lens_source
     lens_options.cached.on_problem = [](const std::string& m) {
         fmt::print(stderr, "render: {}\n", m);
     };

@@ -235,6 +235,32 @@ TEST_CASE("render cache: auto finds the camera's cache by its key, or says how t
     CHECK(same_bits(render_image(cached, 2), live_image(plan)));
 }
 
+TEST_CASE("render cache: a cache file sets the sample plan; --plan chooses only for auto and live",
+          "[render][cache]") {
+    const auto layout = GENERATE(camera::SamplePlan::pixel, camera::SamplePlan::radial);
+    const bool plan_given = GENERATE(false, true);
+    const auto other = layout == camera::SamplePlan::pixel ? camera::SamplePlan::radial
+                                                           : camera::SamplePlan::pixel;
+    CAPTURE(camera::to_string(layout), plan_given);
+    const fs::path& path = good_cache(layout);
+    LensSourceOptions options = with_cache(path.string(), other);  // --plan says the other plan
+    options.plan_given = plan_given;
+    const SceneCamera cam = make_camera(options);
+    const LensSource& source = source_of(cam);
+    REQUIRE(source.source == LensRaySource::cached);
+    CHECK(source.plan == layout);
+    CHECK(cache_summary(cam) == fmt::format("{} {}", camera::to_string(layout), path.string()));
+    if (plan_given) {  // the user asked for the other plan: say it was overruled
+        REQUIRE(cam.notes.size() == 1);
+        CHECK(cam.notes[0] ==
+              fmt::format("--plan {} ignored: {} is a {} cache, which sets the plan",
+                          camera::to_string(other), path.string(), camera::to_string(layout)));
+    } else {
+        CHECK(cam.notes.empty());
+    }
+    CHECK(same_bits(render_image(cam, 2), live_image(layout, 2)));
+}
+
 TEST_CASE("render cache: off, and --plan radial with the cache off, trace live",
           "[render][cache]") {
     const SceneCamera pixel = make_camera(with_cache("off", camera::SamplePlan::pixel));

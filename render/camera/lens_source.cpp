@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "common/cache/reader.h"
 #include "common/camera/tiles.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
@@ -52,6 +53,23 @@ camera::CachedLensOptions forward_after_open(camera::CachedLensOptions options,
     return options;
 }
 
+// The sample plan: a cache file's own layout (`--plan` chooses only for auto and live
+// rendering); a file that is not a readable cache leaves options.plan, and make_lens_source
+// says why it is not used.
+camera::SamplePlan plan_for(const LensSourceOptions& options, std::vector<std::string>& notes) {
+    if (options.cache == "off" || options.cache == "auto") return options.plan;
+    std::error_code ec;
+    if (!std::filesystem::exists(options.cache, ec)) return options.plan;
+    const auto reader = cache::CacheReader::open(options.cache);
+    if (!reader) return options.plan;
+    const camera::SamplePlan layout = (*reader)->header().key.layout;
+    if (options.plan_given && layout != options.plan)
+        notes.push_back(fmt::format("--plan {} ignored: {} is a {} cache, which sets the plan",
+                                    camera::to_string(options.plan), options.cache,
+                                    camera::to_string(layout)));
+    return layout;
+}
+
 }  // namespace
 
 tl::expected<camera::LiveLens, std::string> lens_without_pupil_grids(
@@ -63,7 +81,7 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
                                                        std::uint64_t seed,
                                                        const LensSourceOptions& options) {
     LensSource s;
-    s.plan = options.plan;
+    s.plan = plan_for(options, s.notes);
     s.seed = seed;
     s.spp = spp;
     s.live = std::make_unique<camera::LiveLens>();
@@ -90,6 +108,9 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
         std::error_code ec;
         const bool automatic = options.cache == "auto";
         camera::CachedLensOptions cached = options.cached;
+        // the command that bakes this camera's cache, in the plan the render uses
+        if (!cached.bake_command.empty() && s.plan == camera::SamplePlan::radial)
+            cached.bake_command += " --layout radial";
         if (s.plan == camera::SamplePlan::radial) {
             // The renderer takes tiles from the image centre outward (centre_out_order), so the
             // tiles in flight cover a band of sensor radii about a tile's diagonal wide: keep the

@@ -10,7 +10,9 @@
 // | auto          | use options.cache_dir/<cache_file_name(key)> if it exists and is valid; |
 // |               | none: trace live and note which cache would help and the `bake cache`   |
 // |               | command that makes it ("none (live)")                                   |
-// | FILE          | use FILE; missing: note it, trace live ("missing (live)")               |
+// | FILE          | use FILE, in its own sample plan (--plan chooses only for auto and live |
+// |               | tracing; a --plan it overrides is noted); missing: note it, trace live  |
+// |               | ("missing (live)")                                                      |
 // | (auto, FILE)  | a cache that fails validation or is for another camera: note why and    |
 // |               | the bake command, trace live ("rejected (<reason>), live")              |
 // A cache in use says "<plan> <path>"; chunks it finds corrupt are traced live (identical rays):
@@ -44,11 +46,12 @@ enum class LensRaySource { live_pixel, live_radial, cached };
 
 struct LensSourceOptions {
     std::string cache = "off";  // "auto", "off" or a cache file (the command line defaults to auto)
-    camera::SamplePlan plan = camera::SamplePlan::pixel;
+    camera::SamplePlan plan = camera::SamplePlan::pixel;  // for auto and live; a FILE has its own
     bool cache_given = false;  // given on the command line: a pinhole or thin lens notes it ignores
     bool plan_given = false;   // them
     std::string cache_dir = cache::default_cache_dir();  // where "auto" looks
-    // Memory budget and open-time verification of the cache. Its on_problem receives problems
+    // Memory budget and open-time verification of the cache; its bake_command, when given,
+    // without --layout (make_lens_source adds the plan's). Its on_problem receives problems
     // found while rendering (from a worker thread, once); those found at open become a note.
     camera::CachedLensOptions cached;
 };
