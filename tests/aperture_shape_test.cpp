@@ -993,7 +993,7 @@ TEST_CASE("cache: a cache of the previous format version is rejected", "[apertur
     write_text(old, std::string(bytes.data(), bytes.size()));
     const auto r = cache::CacheReader::open(old.string());
     REQUIRE_FALSE(r);
-    CHECK(r.error() == fmt::format("{}: format version 1, this build reads version 2: bake the "
+    CHECK(r.error() == fmt::format("{}: format version 1, this build reads version {}: bake the "
                                    "cache again",
-                                   old.string()));
+                                   old.string(), cache::kCacheFormatVersion));
 }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -36,7 +37,9 @@ std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
 
-fs::path temp_dir() { return testing::temp_dir_named("cache-reader"); }
+fs::path temp_dir() {
+    return testing::temp_dir_named("cache-reader");
+}
 
 camera::LensSetup small_setup(double focus_m = 2.0, const char* lens = "double-gauss-50mm.lens") {
     camera::LensSetup s;
@@ -97,6 +100,108 @@ TEST_CASE("cache reader: a good cache opens and every chunk verifies", "[cache]"
     CHECK(h.record_count == 48ull * 32 * 20);
     CHECK(h.file_bytes == fs::file_size(good_cache()));
     for (size_t i = 0; i < (*r)->chunks().size(); ++i) CHECK((*r)->verify_chunk(i));
+}
+
+TEST_CASE("cache reader: a pixel chunk is read whole or pixel by pixel, the same records",
+          "[cache]") {
+    const auto r = cache::CacheReader::open(good_cache().string());
+    REQUIRE(r);
+    const cache::CacheHeader& h = (*r)->header();
+    for (const std::size_t i : {std::size_t{0}, std::size_t{5}, std::size_t{11}}) {
+        const cache::ChunkEntry& c = (*r)->chunks()[i];
+        CAPTURE(i);
+        std::vector<camera::CameraRay> whole(c.raw_bytes / sizeof(camera::CameraRay));
+        REQUIRE((*r)->read_chunk(i, whole.data()));
+        const auto table = (*r)->read_frame_table(i);
+        REQUIRE(table);
+        REQUIRE(table->size() == cache::chunk_pixels(h, c));
+        CHECK(table->size() == 16u * 16u);  // 48 x 32 px: whole tiles
+        const std::size_t samples = c.sample_end - c.sample_begin;
+        std::vector<camera::CameraRay> one(samples);
+        for (std::size_t p = 0; p < table->size(); ++p) {
+            REQUIRE((*r)->read_pixel(i, *table, p, one.data()));
+            REQUIRE(std::memcmp(one.data(), whole.data() + p * samples,
+                                samples * sizeof(camera::CameraRay)) == 0);
+        }
+        // the live tracer's rays for the tile's last pixel, samples of the chunk
+        const cache::TileRect rect = cache::tile_rect(h, c.first);
+        std::vector<camera::CameraRay> live(samples);
+        camera::live_lens_rays(live_lens(), 3, rect.x1 - 1, rect.y1 - 1, c.sample_begin,
+                               static_cast<int>(samples), live.data());
+        CHECK(std::memcmp(live.data(), one.data(), samples * sizeof(camera::CameraRay)) == 0);
+    }
+}
+
+TEST_CASE("cache reader: a pixel read checks its frame and the frame table", "[cache]") {
+    const std::vector<std::uint8_t> good = read_bytes(good_cache());
+    const auto r = cache::CacheReader::open(good_cache().string());
+    REQUIRE(r);
+    const cache::ChunkEntry c = (*r)->chunks()[5];
+    const auto table = (*r)->read_frame_table(5);
+    REQUIRE(table);
+    std::vector<camera::CameraRay> rays(c.sample_end - c.sample_begin);
+    {
+        // a flipped byte in pixel 7's frame: that pixel fails, its neighbours read
+        auto bytes = good;
+        bytes[c.offset + (*table)[7].offset + (*table)[7].bytes / 2] ^= 0x20;
+        const fs::path p = temp_dir() / "frame-flip.lbc";
+        write_bytes(p, bytes);
+        const auto bad = cache::CacheReader::open(p.string());
+        REQUIRE(bad);
+        const auto t = (*bad)->read_frame_table(5);
+        REQUIRE(t);
+        CHECK((*bad)->read_pixel(5, *t, 6, rays.data()));
+        CHECK((*bad)->read_pixel(5, *t, 8, rays.data()));
+        const auto read = (*bad)->read_pixel(5, *t, 7, rays.data());
+        REQUIRE_FALSE(read);
+        CHECK(read.error() ==
+              fmt::format("{}: chunk 5 (tile 2, samples 16-20): checksum mismatch: the chunk is "
+                          "corrupt",
+                          p.string()));
+        CHECK_FALSE((*bad)->verify_chunk(5));  // the whole chunk's check finds it too
+    }
+    {
+        // a flipped byte in the table: the table's checksum (in the index) fails
+        auto bytes = good;
+        bytes[c.offset + 3 * cache::kFrameEntryBytes + 1] ^= 0x01;
+        const fs::path p = temp_dir() / "table-flip.lbc";
+        write_bytes(p, bytes);
+        const auto bad = cache::CacheReader::open(p.string());
+        REQUIRE(bad);
+        const auto t = (*bad)->read_frame_table(5);
+        REQUIRE_FALSE(t);
+        CHECK(
+            t.error().ends_with("chunk 5 (tile 2, samples 16-20): checksum mismatch: the chunk "
+                                "is corrupt"));
+    }
+    {
+        // a table that passes its checksum but does not fit its chunk (a forged file): frames
+        // 2 and 3 swapped in the table, the index's checksum of the table recomputed
+        std::vector<cache::PixelFrame> forged = *table;
+        std::swap(forged[2], forged[3]);
+        auto bytes = good;
+        cache::encode_frame_table(forged, bytes.data() + c.offset);
+        const std::uint64_t sum = cache::checksum(std::span<const std::uint8_t>(
+            bytes.data() + c.offset, forged.size() * cache::kFrameEntryBytes));
+        std::vector<cache::ChunkEntry> index = (*r)->chunks();
+        index[5].checksum = sum;
+        const std::vector<std::uint8_t> encoded = cache::encode_index(index);
+        std::copy(encoded.begin(), encoded.end(), bytes.begin() + cache::kHeaderBytes);
+        cache::CacheHeader h = (*r)->header();
+        h.index_checksum = cache::checksum(encoded);
+        const std::vector<std::uint8_t> head = cache::encode_header(h);
+        std::copy(head.begin(), head.end(), bytes.begin());
+        const fs::path p = temp_dir() / "table-forged.lbc";
+        write_bytes(p, bytes);
+        const auto bad = cache::CacheReader::open(p.string());
+        REQUIRE(bad);
+        const auto t = (*bad)->read_frame_table(5);
+        REQUIRE_FALSE(t);
+        CHECK(t.error() == fmt::format("{}: chunk 5 (tile 2, samples 16-20): inconsistent frame "
+                                       "table: pixel 2's frame is not where it belongs",
+                                       p.string()));
+        CHECK((*bad)->verify_chunk(5).error() == t.error());
+    }
 }
 
 TEST_CASE("cache reader: each kind of bad file has its own message", "[cache]") {

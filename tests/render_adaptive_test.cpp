@@ -25,10 +25,10 @@
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
 #include "common/image/srgb.h"
-#include "render/frame/adaptive.h"
 #include "render/camera/lens_source.h"
-#include "render/frame/renderer.h"
 #include "render/camera/scene_camera.h"
+#include "render/frame/adaptive.h"
+#include "render/frame/renderer.h"
 #include "render/scene/scene_file.h"
 
 using namespace lensbake;
@@ -489,21 +489,26 @@ TEST_CASE("adaptive: with a lens cache it reads only the sample passes it uses",
     const std::string path = (dir.path / "scene.lbc").string();
     REQUIRE(cache::bake_cache(*live, *key, path));
 
+    auto live_cam = make_scene_camera(scene->camera, scene->film, scene->file);
+    REQUIRE(live_cam);
+    const RenderResult traced = render_scene(*scene, *live_cam, adaptive_at(0.05), 2);
+
     LensSourceOptions cached_options;
     cached_options.cache = path;
     auto cached_cam = make_scene_camera(scene->camera, scene->film, scene->file, cached_options);
     REQUIRE(cached_cam);
     const LensSource& source = std::get<LensSource>(cached_cam->model);
     REQUIRE(source.cached);
-    auto live_cam = make_scene_camera(scene->camera, scene->film, scene->file);
-    REQUIRE(live_cam);
-
     const RenderResult from_cache = render_scene(*scene, *cached_cam, adaptive_at(0.05), 2);
-    const RenderResult traced = render_scene(*scene, *live_cam, adaptive_at(0.05), 2);
     CHECK(same_pixels(from_cache.image, traced.image));
     CHECK(from_cache.aovs.samples.values == traced.aovs.samples.values);
 
-    // a tile's chunk of pass [b, e) is needed when one of its pixels took samples past b
+    // The renderer plans its passes, so the cache reads pixel by pixel: each pixel reads its own
+    // records of each pass it takes, once, and no whole chunk is read. A tile's chunk of pass
+    // [b, e) is opened (its frame table read) when one of its pixels took samples past b.
+    int pixel_passes = 0;
+    for (const float n : from_cache.aovs.samples.values)
+        for (const float begin : {0.0f, 16.0f, 64.0f}) pixel_passes += n > begin ? 1 : 0;
     int needed = 0, all = 0;
     for (int ty = 0; ty < 3; ++ty)
         for (int tx = 0; tx < 3; ++tx) {
@@ -514,12 +519,19 @@ TEST_CASE("adaptive: with a lens cache it reads only the sample passes it uses",
             for (const float begin : {0.0f, 16.0f, 64.0f}) needed += most > begin ? 1 : 0, ++all;
         }
     const camera::CachedLensStats stats = source.cached->stats();
-    CAPTURE(needed, all, stats.chunks_loaded, from_cache.stats.mean_spp);
-    CHECK(stats.chunks_loaded == static_cast<std::uint64_t>(needed));
+    CAPTURE(needed, all, pixel_passes, stats.frame_tables_read, stats.pixels_read,
+            from_cache.stats.mean_spp);
+    CHECK(stats.chunks_loaded == 0);
+    CHECK(stats.pixels_read == static_cast<std::uint64_t>(pixel_passes));
+    CHECK(pixel_passes < 48 * 40 * 3);  // some pixels stopped before the last pass
+    CHECK(stats.frame_tables_read >= static_cast<std::uint64_t>(needed));
     CHECK(needed < all);  // some tiles stopped before the last pass: their chunks stay unread
     CHECK(needed > 9);    // and some did not
     CHECK(stats.samples_traced_live == 0);
     CHECK(stats.chunks_traced_live == 0);
+    CHECK(stats.pixels_traced_live == 0);
+    CHECK(cache_summary(*cached_cam) ==
+          fmt::format("pixel {}, {} pixel frames read", path, pixel_passes));
 }
 
 TEST_CASE("adaptive: tiles are taken from the image centre outward", "[render][adaptive]") {

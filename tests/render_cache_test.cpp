@@ -182,8 +182,16 @@ TEST_CASE("render cache: a lossless cache renders the live image bit for bit", "
     const image::Image cached = render_image(cam, threads);
     CHECK(same_bits(cached, live));
     const auto stats = source.cached->stats();
-    CHECK(stats.chunks_loaded > 0);
+    // the renderer plans its passes: pixel caches are read pixel by pixel, radial ones by chunk
+    if (plan == camera::SamplePlan::pixel) {
+        CHECK(stats.pixels_read ==
+              std::uint64_t{32} * 24 * cache::sample_passes(kSpp).size());  // 32 x 24 px
+        CHECK(stats.chunks_loaded == 0);
+    } else {
+        CHECK(stats.chunks_loaded > 0);
+    }
     CHECK(stats.chunks_traced_live == 0);
+    CHECK(stats.pixels_traced_live == 0);
     CHECK(stats.samples_traced_live == 0);
     SceneCamera mutable_cam = make_camera(with_cache(path.string(), plan));
     render_image(mutable_cam, threads);
@@ -290,8 +298,8 @@ TEST_CASE("render cache: broken and foreign caches are detected, and the image i
              "rejected (header checksum mismatch), live"},
         Case{"index byte", "chunk index checksum mismatch",
              "rejected (chunk index checksum mismatch), live"},
-        Case{"version", "format version 3, this build reads version 2",
-             "rejected (format version 3), live"},
+        Case{"version", "format version 4, this build reads version 3",
+             "rejected (format version 4), live"},
         Case{"other lens",
              "cache is for lens double-gauss-100mm, the camera wants lens "
              "double-gauss-50mm",
@@ -319,7 +327,7 @@ TEST_CASE("render cache: broken and foreign caches are detected, and the image i
     } else if (name == "index byte") {
         bytes[cache::kHeaderBytes + 48 + 10] ^= 0x01;  // chunk 1's compressed size
     } else if (name == "version") {
-        bytes[8] = 3;  // a later format (this build writes version 2)
+        bytes[8] = cache::kCacheFormatVersion + 1;  // a later format
     } else if (name == "other lens") {
         bytes = read_bytes(bake(plan, "other-lens.lbc",
                                 scene_text("realistic", 2.0, "lenses/double-gauss-100mm.lens")));
@@ -373,7 +381,8 @@ TEST_CASE("render cache: a corrupt chunk is traced live, said once, and the imag
     CHECK(cache_summary(cam) ==
           fmt::format("{} {}, 1 bad chunk traced live", camera::to_string(plan), p.string()));
     CHECK(same_bits(render_image(cam, 2), live_image(plan)));
-    CHECK(source.cached->stats().chunks_traced_live >= 1);
+    const camera::CachedLensStats stats = source.cached->stats();
+    CHECK(stats.chunks_traced_live + stats.pixels_traced_live >= 1);
 }
 
 TEST_CASE("render cache: a cache that fails mid-render is rendered again, correctly",

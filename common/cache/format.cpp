@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cstring>
+#include <string>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -130,6 +131,43 @@ TileRect tile_rect(const CacheHeader& h, std::uint32_t tile) {
     r.x1 = std::min(static_cast<int>(h.key.width), r.x0 + static_cast<int>(t));
     r.y1 = std::min(static_cast<int>(h.key.height), r.y0 + static_cast<int>(t));
     return r;
+}
+
+std::uint32_t chunk_pixels(const CacheHeader& h, const ChunkEntry& chunk) {
+    const TileRect r = tile_rect(h, chunk.first);
+    return static_cast<std::uint32_t>((r.x1 - r.x0) * (r.y1 - r.y0));
+}
+
+void encode_frame_table(const std::vector<PixelFrame>& frames, std::uint8_t* out) {
+    for (const PixelFrame& f : frames) {
+        put_u32(out, f.offset);
+        put_u32(out + 4, f.bytes);
+        put_u64(out + 8, f.checksum);
+        out += kFrameEntryBytes;
+    }
+}
+
+std::vector<PixelFrame> decode_frame_table(std::span<const std::uint8_t> bytes) {
+    std::vector<PixelFrame> frames(bytes.size() / kFrameEntryBytes);
+    const std::uint8_t* p = bytes.data();
+    for (PixelFrame& f : frames) {
+        f.offset = get_u32(p);
+        f.bytes = get_u32(p + 4);
+        f.checksum = get_u64(p + 8);
+        p += kFrameEntryBytes;
+    }
+    return frames;
+}
+
+std::string frame_table_problem(const std::vector<PixelFrame>& frames, std::uint64_t chunk_bytes) {
+    std::uint64_t at = std::uint64_t{kFrameEntryBytes} * frames.size();
+    for (std::size_t p = 0; p < frames.size(); ++p) {
+        if (frames[p].offset != at || frames[p].bytes == 0)
+            return "pixel " + std::to_string(p) + "'s frame is not where it belongs";
+        at += frames[p].bytes;
+    }
+    if (at != chunk_bytes) return "the frames do not end where the chunk does";
+    return {};
 }
 
 namespace {

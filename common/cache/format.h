@@ -9,8 +9,13 @@
 //                 of samples: the passes [0,16), [16,64), [64,256), [256,1024) ... (each 4x the
 //                 previous, truncated at spp), passes longer than max_chunk_samples cut into
 //                 pieces of that many; records pixel by pixel (row-major in the tile), samples
-//                 ascending;
-//   radial layout: a range of radial bins; records bin by bin, entries ascending.
+//                 ascending. Each pixel's records are a zstd frame of their own, so that a pass
+//                 which samples a few pixels of a tile reads and decompresses only theirs: the
+//                 chunk is a frame table (kFrameEntryBytes per pixel: where its frame starts,
+//                 its size, XXH64 of its bytes), then the frames in pixel order; the index's
+//                 checksum is the table's;
+//   radial layout: a range of radial bins, one zstd frame; records bin by bin, entries
+//                  ascending.
 // Records, float32: pixel layout ray32 (32 bytes: origin x y z, direction x y z, weight,
 // wavelength nm, 0 = RGB), exactly a camera::CameraRay; radial layout ray40 (40 bytes: the same
 // ray, then where it crossed the stop, x y mm), exactly a camera::RadialEntry. With the shuffle
@@ -33,9 +38,11 @@ namespace lensbake::cache {
 
 inline constexpr char kCacheMagic[8] = {'L', 'B', 'C', 'A', 'C', 'H', 'E', '\0'};
 // 2: radial records carry their stop crossing (ray40); pixel keys carry the stop's shape
-inline constexpr std::uint32_t kCacheFormatVersion = 2;
+// 3: pixel chunks hold one zstd frame per pixel, behind a frame table
+inline constexpr std::uint32_t kCacheFormatVersion = 3;
 inline constexpr std::uint32_t kHeaderBytes = 512;
 inline constexpr std::uint32_t kIndexEntryBytes = 48;
+inline constexpr std::uint32_t kFrameEntryBytes = 16;               // pixel chunks: one per pixel
 inline constexpr std::uint32_t kRecordBytes = 32;                   // pixel layout (ray32)
 inline constexpr std::uint32_t kRadialRecordBytes = 40;             // radial layout (ray40)
 inline constexpr std::uint32_t kCacheTileSize = camera::kTileSize;  // a chunk: one image tile
@@ -90,7 +97,15 @@ struct ChunkEntry {
     std::uint32_t last = 0;          // pixel: tile + 1; radial: one past the last bin
     std::uint32_t sample_begin = 0;  // pixel: first sample; radial: 0
     std::uint32_t sample_end = 0;    // pixel: one past the last sample; radial: bundle size
-    std::uint64_t checksum = 0;      // XXH64 of the compressed bytes
+    std::uint64_t checksum = 0;      // XXH64 of the compressed bytes (pixel: of the frame table)
+};
+
+// A pixel chunk's frame table entry: pixel p's records, one zstd frame at bytes [offset, offset +
+// bytes) of the chunk (offset from the chunk's start).
+struct PixelFrame {
+    std::uint32_t offset = 0;
+    std::uint32_t bytes = 0;
+    std::uint64_t checksum = 0;  // XXH64 of the frame's bytes
 };
 
 struct SampleRange {
@@ -116,6 +131,15 @@ struct TileRect {
 };
 TileRect tile_rect(const CacheHeader& header, std::uint32_t tile);
 std::uint32_t tile_count(const CacheHeader& header);
+// The pixels of a pixel chunk (its tile's, clipped at the image's edge): its frame table's length.
+std::uint32_t chunk_pixels(const CacheHeader& header, const ChunkEntry& chunk);
+
+// A pixel chunk's frame table: kFrameEntryBytes per pixel (u32 offset, u32 bytes, u64 XXH64).
+void encode_frame_table(const std::vector<PixelFrame>& frames, std::uint8_t* out);
+std::vector<PixelFrame> decode_frame_table(std::span<const std::uint8_t> bytes);
+// Why `frames` is not the table of a chunk of `chunk_bytes` bytes (the frames follow the table
+// and each other without gaps, none empty, the last ends with the chunk), or "".
+std::string frame_table_problem(const std::vector<PixelFrame>& frames, std::uint64_t chunk_bytes);
 
 // Byte layouts. encode_header computes and stores the header checksum.
 std::vector<std::uint8_t> encode_header(const CacheHeader& header);

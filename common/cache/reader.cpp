@@ -236,7 +236,11 @@ tl::expected<std::unique_ptr<CacheReader>, std::string> CacheReader::open(const 
                 fmt::format("inconsistent chunk index: chunk {} does not hold what the "
                             "layout puts there",
                             i));
-        if (c.offset != offset || c.compressed_bytes == 0)
+        const std::uint64_t least =
+            h.key.layout == camera::SamplePlan::pixel
+                ? std::uint64_t{kFrameEntryBytes + 1} * chunk_pixels(h, c)  // table + frames
+                : 1;
+        if (c.offset != offset || c.compressed_bytes < least)
             return error(
                 fmt::format("inconsistent chunk index: chunk {} is not where it belongs", i));
         offset += c.compressed_bytes;
@@ -258,55 +262,145 @@ std::string CacheReader::describe_chunk(std::size_t i) const {
     return fmt::format("chunk {}", i);
 }
 
-tl::expected<const std::uint8_t*, std::string> CacheReader::read_compressed(std::size_t i) const {
-    thread_local ScratchBytes scratch;
-    const ChunkEntry& c = chunks_[i];
-    std::uint8_t* bytes = scratch.get(c.compressed_bytes);
-    const std::int64_t got = read_at(fd_, bytes, c.compressed_bytes, c.offset);
-    if (got != static_cast<std::int64_t>(c.compressed_bytes))
+std::string CacheReader::corrupt(std::size_t i) const {
+    return fmt::format("{}: {}: checksum mismatch: the chunk is corrupt", path_, describe_chunk(i));
+}
+
+tl::expected<void, std::string> CacheReader::read_bytes(std::size_t i, std::uint8_t* bytes,
+                                                        std::size_t size, std::uint64_t at) const {
+    const std::int64_t got = read_at(fd_, bytes, size, chunks_[i].offset + at);
+    if (got != static_cast<std::int64_t>(size))
         return tl::unexpected(fmt::format(
             "{}: {}: read failed{}", path_, describe_chunk(i),
             got < 0 ? fmt::format(": {}", std::strerror(errno)) : std::string(" (file shrank?)")));
-    if (checksum(std::span<const std::uint8_t>(bytes, c.compressed_bytes)) != c.checksum)
-        return tl::unexpected(fmt::format("{}: {}: checksum mismatch: the chunk is corrupt", path_,
-                                          describe_chunk(i)));
+    return {};
+}
+
+tl::expected<std::vector<PixelFrame>, std::string> CacheReader::checked_table(
+    std::size_t i, std::span<const std::uint8_t> table) const {
+    const ChunkEntry& c = chunks_[i];
+    if (checksum(table) != c.checksum) return tl::unexpected(corrupt(i));
+    std::vector<PixelFrame> frames = decode_frame_table(table);
+    if (const std::string why = frame_table_problem(frames, c.compressed_bytes); !why.empty())
+        return tl::unexpected(
+            fmt::format("{}: {}: inconsistent frame table: {}", path_, describe_chunk(i), why));
+    return frames;
+}
+
+tl::expected<const std::uint8_t*, std::string> CacheReader::read_compressed(
+    std::size_t i, std::vector<PixelFrame>* frames) const {
+    thread_local ScratchBytes scratch;
+    const ChunkEntry& c = chunks_[i];
+    std::uint8_t* bytes = scratch.get(c.compressed_bytes);
+    if (auto ok = read_bytes(i, bytes, c.compressed_bytes, 0); !ok)
+        return tl::unexpected(ok.error());
+    if (header_.key.layout != camera::SamplePlan::pixel) {
+        if (checksum(std::span<const std::uint8_t>(bytes, c.compressed_bytes)) != c.checksum)
+            return tl::unexpected(corrupt(i));
+        return bytes;
+    }
+    // the table (the index's checksum), then every frame (the table's checksums)
+    const std::size_t table = std::size_t{kFrameEntryBytes} * chunk_pixels(header_, c);
+    auto checked = checked_table(i, std::span<const std::uint8_t>(bytes, table));
+    if (!checked) return tl::unexpected(checked.error());
+    for (const PixelFrame& f : *checked)
+        if (checksum(std::span<const std::uint8_t>(bytes + f.offset, f.bytes)) != f.checksum)
+            return tl::unexpected(corrupt(i));
+    if (frames) *frames = std::move(*checked);
     return bytes;
 }
 
 tl::expected<void, std::string> CacheReader::verify_chunk(std::size_t i) const {
-    if (auto bytes = read_compressed(i); !bytes) return tl::unexpected(bytes.error());
+    if (auto bytes = read_compressed(i, nullptr); !bytes) return tl::unexpected(bytes.error());
     return {};
 }
 
-tl::expected<void, std::string> CacheReader::read_chunk(std::size_t i, void* out) const {
+tl::expected<void, std::string> CacheReader::decode_frame(std::size_t i, const std::uint8_t* frame,
+                                                          std::size_t frame_bytes,
+                                                          std::size_t count, std::size_t first,
+                                                          void* out) const {
     thread_local ScratchBytes planes;
     thread_local std::unique_ptr<ZSTD_DCtx, DCtxDeleter> dctx{ZSTD_createDCtx()};
-    const auto bytes = read_compressed(i);
-    if (!bytes) return tl::unexpected(bytes.error());
-    const ChunkEntry& c = chunks_[i];
+    const std::size_t raw_bytes = count * header_.record_bytes;
     const auto bad = [&](std::string why) {
         return tl::unexpected(
             fmt::format("{}: {}: does not decompress: {}", path_, describe_chunk(i), why));
     };
-    const unsigned long long content = ZSTD_getFrameContentSize(*bytes, c.compressed_bytes);
-    if (content != c.raw_bytes)
-        return bad(
-            fmt::format("the frame holds {} bytes, the index says {}", content, c.raw_bytes));
+    const unsigned long long content = ZSTD_getFrameContentSize(frame, frame_bytes);
+    if (content != raw_bytes)
+        return bad(fmt::format("the frame holds {} bytes, the index says {}", content, raw_bytes));
     auto* records = reinterpret_cast<std::uint8_t*>(out);
     std::uint8_t* target =
-        header_.filter == RecordFilter::shuffle32 ? planes.get(c.raw_bytes) : records;
-    const std::size_t n =
-        ZSTD_decompressDCtx(dctx.get(), target, c.raw_bytes, *bytes, c.compressed_bytes);
+        header_.filter == RecordFilter::shuffle32 ? planes.get(raw_bytes) : records;
+    const std::size_t n = ZSTD_decompressDCtx(dctx.get(), target, raw_bytes, frame, frame_bytes);
     if (ZSTD_isError(n)) return bad(ZSTD_getErrorName(n));
-    if (n != c.raw_bytes) return bad(fmt::format("{} bytes, expected {}", n, c.raw_bytes));
-    const std::size_t count = c.raw_bytes / header_.record_bytes;
+    if (n != raw_bytes) return bad(fmt::format("{} bytes, expected {}", n, raw_bytes));
     if (header_.filter == RecordFilter::shuffle32)
         unshuffle_records(target, count, header_.record_bytes, records);
     // the checksum says these are the bytes written, not that a correct build wrote them
-    if (auto checked = check_records(header_, records, count); !checked)
+    if (auto checked = check_records(header_, records, count, first); !checked)
         return tl::unexpected(fmt::format("{}: {}: {}: not a ray a bake writes", path_,
                                           describe_chunk(i), checked.error()));
     return {};
+}
+
+tl::expected<void, std::string> CacheReader::read_chunk(std::size_t i, void* out) const {
+    std::vector<PixelFrame> frames;
+    const auto bytes = read_compressed(i, &frames);
+    if (!bytes) return tl::unexpected(bytes.error());
+    const ChunkEntry& c = chunks_[i];
+    const std::size_t count = c.raw_bytes / header_.record_bytes;
+    if (header_.key.layout != camera::SamplePlan::pixel)
+        return decode_frame(i, *bytes, c.compressed_bytes, count, 0, out);
+    const std::size_t per_pixel = count / frames.size();
+    for (std::size_t p = 0; p < frames.size(); ++p)
+        if (auto ok = decode_frame(
+                i, *bytes + frames[p].offset, frames[p].bytes, per_pixel, p * per_pixel,
+                static_cast<std::uint8_t*>(out) + p * per_pixel * header_.record_bytes);
+            !ok)
+            return ok;
+    return {};
+}
+
+tl::expected<std::vector<PixelFrame>, std::string> CacheReader::read_frame_table(
+    std::size_t i) const {
+    thread_local ScratchBytes scratch;
+    const std::size_t table = std::size_t{kFrameEntryBytes} * chunk_pixels(header_, chunks_[i]);
+    std::uint8_t* bytes = scratch.get(table);
+    if (auto ok = read_bytes(i, bytes, table, 0); !ok) return tl::unexpected(ok.error());
+    return checked_table(i, std::span<const std::uint8_t>(bytes, table));
+}
+
+tl::expected<void, std::string> CacheReader::read_pixel(std::size_t i,
+                                                        const std::vector<PixelFrame>& frames,
+                                                        std::size_t pixel, void* out) const {
+    thread_local ScratchBytes scratch;
+    const PixelFrame& f = frames[pixel];
+    std::uint8_t* bytes = scratch.get(f.bytes);
+    if (auto ok = read_bytes(i, bytes, f.bytes, f.offset); !ok) return ok;
+    return decode_pixel(i, frames, pixel, bytes, out);
+}
+
+tl::expected<void, std::string> CacheReader::read_chunk_bytes(std::size_t i, std::uint64_t offset,
+                                                              std::size_t size,
+                                                              std::uint8_t* out) const {
+    if (offset > chunks_[i].compressed_bytes || size > chunks_[i].compressed_bytes - offset)
+        return tl::unexpected(fmt::format("{}: {}: bytes {}-{} are not in the chunk", path_,
+                                          describe_chunk(i), offset, offset + size));
+    return read_bytes(i, out, size, offset);
+}
+
+tl::expected<void, std::string> CacheReader::decode_pixel(std::size_t i,
+                                                          const std::vector<PixelFrame>& frames,
+                                                          std::size_t pixel,
+                                                          const std::uint8_t* frame,
+                                                          void* out) const {
+    const PixelFrame& f = frames[pixel];
+    if (checksum(std::span<const std::uint8_t>(frame, f.bytes)) != f.checksum)
+        return tl::unexpected(corrupt(i));
+    const ChunkEntry& c = chunks_[i];
+    const std::size_t per_pixel = c.sample_end - c.sample_begin;
+    return decode_frame(i, frame, f.bytes, per_pixel, pixel * per_pixel, out);
 }
 
 }  // namespace lensbake::cache

@@ -9,7 +9,7 @@
 // | 0 bytes                               | empty file                                         |
 // | does not start with "LBCACHE\0"       | not a lens cache                                   |
 // | ends inside the header                | truncated: the file ends inside the header         |
-// | another format version                | format version N, this build reads version 2       |
+// | another format version                | format version N, this build reads version 3       |
 // | header checksum fails                 | header checksum mismatch                           |
 // | header fields contradict each other,  | inconsistent header                                |
 // | or a reserved field is not 0          |                                                    |
@@ -18,6 +18,8 @@
 // | index checksum fails                  | chunk index checksum mismatch                      |
 // | index does not match the layout       | inconsistent chunk index                           |
 // | a chunk's checksum fails (on read)    | chunk I (tile T, samples A-B): checksum mismatch   |
+// | a pixel chunk's frame table does not  | chunk I (...): inconsistent frame table            |
+// | fit its chunk (on read)               |                                                    |
 // | a chunk does not decompress (on read) | chunk I (...): does not decompress                 |
 // | a decoded record is not one a bake    | chunk I (...): record J: why: not a ray a bake     |
 // | writes (record_check.h; on read)      | writes                                             |
@@ -28,6 +30,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -52,17 +55,48 @@ public:
     // "chunk 17 (tile 3, samples 16-64)" / "chunk 2 (bins 256-384)"
     std::string describe_chunk(std::size_t i) const;
 
-    // Reads chunk i's bytes and checks their checksum.
+    // Reads chunk i's bytes and checks their checksums (pixel layout: the frame table's, then
+    // every frame's).
     tl::expected<void, std::string> verify_chunk(std::size_t i) const;
     // Reads, verifies, decompresses and unfilters chunk i into `out`: raw_bytes bytes of
     // records, camera::CameraRay (pixel layout) or camera::RadialEntry (radial layout).
     tl::expected<void, std::string> read_chunk(std::size_t i, void* out) const;
 
+    // Pixel layout, one pixel at a time (a pass that samples a few pixels of a tile): chunk i's
+    // frame table, checked; then pixel p's records (the chunk's samples of the p-th pixel of the
+    // tile, row-major), read, verified, decompressed into `out` (sample_end - sample_begin
+    // camera::CameraRay records). Errors name the record by its place in the chunk.
+    tl::expected<std::vector<PixelFrame>, std::string> read_frame_table(std::size_t i) const;
+    tl::expected<void, std::string> read_pixel(std::size_t i, const std::vector<PixelFrame>& frames,
+                                               std::size_t pixel, void* out) const;
+    // The same in two steps, so that one read serves several pixels: `size` bytes of chunk i
+    // from `offset` (from the chunk's start) into `out`, unchecked; then pixel p's frame, found
+    // in such bytes at `frame`, verified and decompressed into `out`.
+    tl::expected<void, std::string> read_chunk_bytes(std::size_t i, std::uint64_t offset,
+                                                     std::size_t size, std::uint8_t* out) const;
+    tl::expected<void, std::string> decode_pixel(std::size_t i,
+                                                 const std::vector<PixelFrame>& frames,
+                                                 std::size_t pixel, const std::uint8_t* frame,
+                                                 void* out) const;
+
 private:
     CacheReader() = default;
     // Chunk i's compressed bytes, checked, in a per-thread buffer (valid until the thread's next
-    // call).
-    tl::expected<const std::uint8_t*, std::string> read_compressed(std::size_t i) const;
+    // call); the pixel layout's frame table into `frames` when given.
+    tl::expected<const std::uint8_t*, std::string> read_compressed(
+        std::size_t i, std::vector<PixelFrame>* frames) const;
+    // `size` bytes at `at` in chunk i.
+    tl::expected<void, std::string> read_bytes(std::size_t i, std::uint8_t* bytes, std::size_t size,
+                                               std::uint64_t at) const;
+    // A pixel chunk's table bytes: checksum (the index's), decoded, consistent.
+    tl::expected<std::vector<PixelFrame>, std::string> checked_table(
+        std::size_t i, std::span<const std::uint8_t> table) const;
+    // One zstd frame of `count` records into `out`, unfiltered and checked; `first`: the first
+    // record's place in the chunk (for messages).
+    tl::expected<void, std::string> decode_frame(std::size_t i, const std::uint8_t* frame,
+                                                 std::size_t frame_bytes, std::size_t count,
+                                                 std::size_t first, void* out) const;
+    std::string corrupt(std::size_t i) const;  // "<path>: chunk i (...): checksum mismatch ..."
 
     int fd_ = -1;
     std::string path_;

@@ -72,10 +72,10 @@ std::optional<std::string> ray_problem(const camera::CameraRay& r, bool spectral
 }
 
 tl::expected<void, std::string> check_records(const CacheHeader& h, const void* records,
-                                              std::size_t count) {
+                                              std::size_t count, std::size_t first) {
     const bool spectral = h.key.spectral != 0;
-    const auto bad = [](std::size_t i, const std::string& why) {
-        return tl::unexpected(fmt::format("record {}: {}", i, why));
+    const auto bad = [first](std::size_t i, const std::string& why) {
+        return tl::unexpected(fmt::format("record {}: {}", first + i, why));
     };
     switch (h.key.layout) {
         case camera::SamplePlan::pixel: {

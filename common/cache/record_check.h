@@ -34,7 +34,8 @@ std::optional<std::string> ray_problem(const camera::CameraRay& ray, bool spectr
 // Checks `count` records of the header's format (camera::CameraRay or camera::RadialEntry);
 // the error names the first bad record: "record 17: direction points away from the object
 // (d.z = 0.5)".
+// `first`: the number the first record has in messages (its place in its chunk).
 tl::expected<void, std::string> check_records(const CacheHeader& header, const void* records,
-                                              std::size_t count);
+                                              std::size_t count, std::size_t first = 0);
 
 }  // namespace lensbake::cache

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -80,6 +81,60 @@ void remove_stale_temps(const std::string& path) {
         if (pid <= 0 || (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH))
             fs::remove(e.path(), ec);
     }
+}
+
+// Filters (shuffle) and compresses `count` records of `record_bytes` at `raw`, appending one
+// zstd frame to `out`; returns its size.
+tl::expected<std::size_t, std::string> compress_frame(Scratch& s, const CacheHeader& header,
+                                                      const std::uint8_t* raw, std::size_t count,
+                                                      int level, std::vector<std::uint8_t>& out) {
+    const std::size_t raw_bytes = count * header.record_bytes;
+    const std::uint8_t* input = raw;
+    if (header.filter == RecordFilter::shuffle32) {
+        s.filtered.resize(raw_bytes);
+        shuffle_records(raw, count, header.record_bytes, s.filtered.data());
+        input = s.filtered.data();
+    }
+    const std::size_t at = out.size();
+    out.resize(at + ZSTD_compressBound(raw_bytes));
+    const std::size_t n =
+        ZSTD_compressCCtx(s.cctx.get(), out.data() + at, out.size() - at, input, raw_bytes, level);
+    if (ZSTD_isError(n)) return tl::unexpected(fmt::format("zstd: {}", ZSTD_getErrorName(n)));
+    out.resize(at + n);
+    return n;
+}
+
+// A chunk's bytes and index checksum (format.h): the radial layout one frame; the pixel layout
+// a frame table, then one frame per pixel.
+tl::expected<void, std::string> compress_chunk(Scratch& s, const CacheHeader& header,
+                                               const ChunkEntry& c, const std::uint8_t* raw,
+                                               std::size_t count, int level, CompressedChunk& out) {
+    out.bytes.clear();
+    if (header.key.layout != camera::SamplePlan::pixel) {
+        if (auto n = compress_frame(s, header, raw, count, level, out.bytes); !n)
+            return tl::unexpected(n.error());
+        out.checksum = checksum(out.bytes);
+        return {};
+    }
+    const std::uint32_t pixels = chunk_pixels(header, c);
+    const std::size_t per_pixel = count / pixels;  // the chunk's samples
+    std::vector<PixelFrame> frames(pixels);
+    const std::size_t table = std::size_t{kFrameEntryBytes} * pixels;
+    out.bytes.resize(table);
+    for (std::uint32_t p = 0; p < pixels; ++p) {
+        const std::size_t at = out.bytes.size();
+        auto n = compress_frame(s, header, raw + p * per_pixel * header.record_bytes, per_pixel,
+                                level, out.bytes);
+        if (!n) return tl::unexpected(n.error());
+        if (out.bytes.size() > std::numeric_limits<std::uint32_t>::max())
+            return tl::unexpected(std::string("a pixel chunk over 4 GiB"));
+        frames[p].offset = static_cast<std::uint32_t>(at);
+        frames[p].bytes = static_cast<std::uint32_t>(*n);
+        frames[p].checksum = checksum(std::span<const std::uint8_t>(out.bytes.data() + at, *n));
+    }
+    encode_frame_table(frames, out.bytes.data());
+    out.checksum = checksum(std::span<const std::uint8_t>(out.bytes.data(), table));
+    return {};
 }
 
 }  // namespace
@@ -157,22 +212,10 @@ tl::expected<BakeResult, std::string> write_cache_file(CacheHeader header,
                             produce(c, s.rays.data());
                             raw = reinterpret_cast<const std::uint8_t*>(s.rays.data());
                         }
-                        const std::uint8_t* input = raw;
-                        if (header.filter == RecordFilter::shuffle32) {
-                            s.filtered.resize(c.raw_bytes);
-                            shuffle_records(raw, count, header.record_bytes, s.filtered.data());
-                            input = s.filtered.data();
-                        }
-                        out->bytes.resize(ZSTD_compressBound(c.raw_bytes));
-                        const std::size_t n =
-                            ZSTD_compressCCtx(s.cctx.get(), out->bytes.data(), out->bytes.size(),
-                                              input, c.raw_bytes, options.zstd_level);
-                        if (ZSTD_isError(n)) {
-                            out->error = fmt::format("zstd: {}", ZSTD_getErrorName(n));
-                            return out;
-                        }
-                        out->bytes.resize(n);
-                        out->checksum = checksum(out->bytes);
+                        if (auto ok =
+                                compress_chunk(s, header, c, raw, count, options.zstd_level, *out);
+                            !ok)
+                            out->error = ok.error();
                         return out;
                     }) &
                 tbb::make_filter<std::shared_ptr<CompressedChunk>, void>(

@@ -25,7 +25,103 @@ std::string absolute_path(const std::string& path) {
 
 CachedLensStats CachedLens::stats() const {
     std::lock_guard lock(mutex_);
-    return stats_;
+    CachedLensStats s = stats_;
+    s.pixels_read = pixels_read_.load();
+    s.frame_tables_read = frame_tables_read_.load();
+    s.pixels_traced_live = pixels_traced_live_.load();
+    s.compressed_bytes_read += pixel_bytes_read_.load();
+    return s;
+}
+
+void CachedLens::chunk_failed(std::uint32_t index, const std::string& problem) {
+    if (bad_[index].exchange(true)) return;
+    {
+        std::lock_guard lock(mutex_);
+        ++stats_.bad_chunks;
+    }
+    report(fmt::format("{}; its rays are traced live instead (identical)", problem));
+}
+
+void CachedLens::plan_pass(const std::vector<std::uint8_t>& live) {
+    const cache::CacheHeader& h = header();
+    if (h.key.layout != SamplePlan::pixel) return;
+    assert(live.size() == std::size_t{h.key.width} * h.key.height);
+    const std::uint32_t t = h.tile_size, tiles_x = (h.key.width + t - 1) / t;
+    std::vector<PassSpan> span(cache::tile_count(h));
+    std::vector<std::uint8_t> seen(span.size(), 0);
+    for (std::uint32_t y = 0; y < h.key.height; ++y)
+        for (std::uint32_t x = 0; x < h.key.width; ++x) {
+            if (!live[std::size_t{y} * h.key.width + x]) continue;
+            const std::uint32_t tile = (y / t) * tiles_x + x / t;
+            const cache::TileRect r = cache::tile_rect(h, tile);
+            const auto p = static_cast<std::uint16_t>((y - static_cast<std::uint32_t>(r.y0)) *
+                                                          static_cast<std::uint32_t>(r.x1 - r.x0) +
+                                                      (x - static_cast<std::uint32_t>(r.x0)));
+            if (!seen[tile]) span[tile].first = p, seen[tile] = 1;
+            span[tile].last = p;  // pixels come in row-major order: the last one seen
+        }
+    span_ = std::move(span);
+}
+
+const CameraRay* CachedLens::pixel_records(std::uint32_t chunk, std::uint32_t pixel, int x, int y) {
+    std::vector<PixelAtHand>& slots = pixel_at_hand_.local();
+    if (slots.size() < ranges_.size()) slots.resize(ranges_.size());
+    PixelAtHand& h = slots[chunk % ranges_.size()];  // chunk = tile * ranges + range
+    if (h.chunk == chunk && h.pixel == pixel) return h.rays.data();
+    const cache::ChunkEntry& c = chunks_[chunk];
+    const std::uint32_t samples = c.sample_end - c.sample_begin;
+    if (h.rays.size() < samples) h.rays.resize(samples);
+    h.chunk = chunk;
+    h.pixel = pixel;
+    bool live = bad_[chunk].load();
+    if (!live && h.table_chunk != chunk) {
+        // the table, then the frames of the tile's pixels in the pass: one read for them all
+        auto table = reader_->read_frame_table(chunk);
+        h.table_chunk = ~0u;
+        if (table) {
+            h.table = std::move(*table);
+            ++frame_tables_read_;
+            const PassSpan span = span_[c.first];
+            const cache::PixelFrame& a = h.table[std::min<std::size_t>(span.first, pixel)];
+            const cache::PixelFrame& b = h.table[std::max<std::size_t>(span.last, pixel)];
+            h.span_offset = a.offset;
+            h.span.resize(std::size_t{b.offset} + b.bytes - a.offset);
+            if (auto ok =
+                    reader_->read_chunk_bytes(chunk, h.span_offset, h.span.size(), h.span.data());
+                ok) {
+                h.table_chunk = chunk;
+                pixel_bytes_read_ += h.span.size();
+            } else {
+                chunk_failed(chunk, ok.error());
+                live = true;
+            }
+        } else {
+            chunk_failed(chunk, table.error());
+            live = true;
+        }
+    }
+    if (!live) {
+        const cache::PixelFrame& f = h.table[pixel];
+        const bool in_span = f.offset >= h.span_offset &&
+                             std::uint64_t{f.offset} + f.bytes <= h.span_offset + h.span.size();
+        auto ok = in_span ? reader_->decode_pixel(chunk, h.table, pixel,
+                                                  h.span.data() + (f.offset - h.span_offset),
+                                                  h.rays.data())
+                          : reader_->read_pixel(chunk, h.table, pixel, h.rays.data());
+        if (ok) {
+            ++pixels_read_;
+            if (!in_span) pixel_bytes_read_ += f.bytes;
+        } else {
+            chunk_failed(chunk, ok.error());
+            live = true;
+        }
+    }
+    if (live) {  // the writer's own function: the same rays
+        live_lens_rays(*live_, header().key.seed, x, y, c.sample_begin, static_cast<int>(samples),
+                       h.rays.data());
+        ++pixels_traced_live_;
+    }
+    return h.rays.data();
 }
 
 void CachedLens::report(const std::string& problem) {
@@ -80,14 +176,7 @@ std::shared_ptr<const CachedLens::Loaded> CachedLens::load(std::uint32_t index) 
     if (!live) {
         const auto ok = reader_->read_chunk(index, loaded->rays());
         if (!ok) {
-            const bool first = !bad_[index].exchange(true);
-            if (first) {
-                {
-                    std::lock_guard lock(mutex_);
-                    ++stats_.bad_chunks;
-                }
-                report(fmt::format("{}; its rays are traced live instead (identical)", ok.error()));
-            }
+            chunk_failed(index, ok.error());
             live = true;
         }
     }
@@ -247,13 +336,20 @@ void cached_lens_rays(CachedLens& lens, int x, int y, std::uint32_t sample_begin
                     [](std::uint32_t v, const cache::SampleRange& q) { return v < q.begin; }) -
                 lens.ranges_.begin());
             range = range > 0 ? range - 1 : 0;
+            const bool alone = !lens.span_.empty();  // a planned pass: pixel by pixel
             while (s < end && s < h.key.spp) {
                 const cache::SampleRange q = lens.ranges_[range];
-                const CachedLens::Loaded& data = *lens.chunk_at_hand(
-                    static_cast<std::uint32_t>(tile * lens.ranges_.size() + range));
+                const auto chunk = static_cast<std::uint32_t>(tile * lens.ranges_.size() + range);
                 const std::uint32_t n = std::min(end, q.end) - s;
-                const std::size_t first = pixel * (q.end - q.begin) + (s - q.begin);
-                std::copy_n(data.rays() + first, n, out + (s - sample_begin));
+                if (alone) {
+                    const CameraRay* rays =
+                        lens.pixel_records(chunk, static_cast<std::uint32_t>(pixel), x, y);
+                    std::copy_n(rays + (s - q.begin), n, out + (s - sample_begin));
+                } else {
+                    const CachedLens::Loaded& data = *lens.chunk_at_hand(chunk);
+                    const std::size_t first = pixel * (q.end - q.begin) + (s - q.begin);
+                    std::copy_n(data.rays() + first, n, out + (s - sample_begin));
+                }
                 s += n;
                 ++range;
             }

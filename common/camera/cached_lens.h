@@ -18,6 +18,15 @@
 // first failure is reported once through on_problem; stats() counts them all.
 //
 // Samples past the cache's spp (pixel layout) are traced live, also identical.
+//
+// Passes (pixel layout): before each pass the renderer says which pixels take it (plan_pass).
+// Then a thread reads, per chunk it needs, the chunk's frame table and the frames of the tile's
+// pixels in the pass, in one read from the first such pixel to the last, and decompresses each
+// pixel's own zstd frame (format.h) when the pixel asks for it, into a per-thread buffer outside
+// the LRU: a pass that samples a few pixels of a tile reads and decompresses about theirs. Chosen
+// by measurement (docs/BENCHMARKS.md, "Reading pixel by pixel"): it was as fast as whole chunks
+// or faster in every render measured, uniform or adaptive, and holds less memory. Callers that
+// do not plan passes (bake, the benchmark tools) read whole chunks through the LRU.
 
 #include <array>
 #include <atomic>
@@ -45,7 +54,7 @@ namespace lensbake::camera {
 
 struct CachedLensOptions {
     std::size_t memory_budget_bytes = std::size_t{16} << 20;  // decompressed chunks kept
-    std::uint64_t verify_at_open_max_bytes = std::uint64_t{256} << 20;
+    std::uint64_t verify_at_open_max_bytes = std::uint64_t{32} << 20;
     // Called once, with the first problem found in a chunk (from whichever thread found it).
     std::function<void(const std::string&)> on_problem;
     // The command to suggest for baking the missing cache (`render` passes "bake cache --scene
@@ -60,6 +69,9 @@ struct CachedLensStats {
     std::uint64_t compressed_bytes_read = 0;
     std::uint64_t resident_bytes_peak = 0;  // decompressed bytes held by the LRU, at most
     std::uint64_t samples_traced_live = 0;  // pixel layout: samples past the cache's spp
+    std::uint64_t pixels_read = 0;          // pixel layout: pixel frames read (plan_pass)
+    std::uint64_t frame_tables_read = 0;    // ... and the chunk frame tables read for them
+    std::uint64_t pixels_traced_live = 0;   // ... of those, in bad chunks: traced live
     std::string first_problem;
 };
 
@@ -72,6 +84,11 @@ public:
     const std::string& path() const { return reader_->path(); }
     SamplePlan plan() const { return header().key.layout; }
     CachedLensStats stats() const;
+
+    // Pixel layout, between passes (while no thread reads rays): the next pass samples the
+    // pixels set in `live` (width x height, row-major, 0 / 1); from now on chunks are read pixel
+    // by pixel.
+    void plan_pass(const std::vector<std::uint8_t>& live);
 
     static constexpr int kThreadChunks = 4;   // chunks each thread keeps at hand
     static constexpr int kPooledBuffers = 8;  // buffers of evicted chunks kept for reuse
@@ -105,7 +122,30 @@ private:
         std::size_t bytes = 0;  // 0 while loading
     };
 
+    // The pixel read alone last by a thread, and the frame table of its chunk.
+    // A thread's chunk of one sample range, read pixel by pixel: its frames of the pass's pixels
+    // are read at once, from the first to the last pixel of the tile that takes the pass
+    // (PassSpan), frames in between included. A thread keeps one per sample range (a pixel that
+    // takes several ranges in a pass goes through them all before the next pixel).
+    struct PixelAtHand {
+        std::uint32_t table_chunk = ~0u;
+        std::vector<cache::PixelFrame> table;
+        std::vector<std::uint8_t> span;  // the chunk's bytes [span_offset, + span.size())
+        std::uint64_t span_offset = 0;
+        std::uint32_t chunk = ~0u, pixel = ~0u;
+        std::vector<CameraRay> rays;  // the chunk's samples of that pixel
+    };
+    // plan_pass: per tile, its first and last pixel (row-major in the tile) that take the pass
+    struct PassSpan {
+        std::uint16_t first = 0, last = 0;
+    };
+
     CachedLens() = default;
+    // Chunk `chunk`'s records of the pixel `pixel` of its tile (image pixel x, y), read alone;
+    // valid until this thread's next call.
+    const CameraRay* pixel_records(std::uint32_t chunk, std::uint32_t pixel, int x, int y);
+    // A chunk found bad: counted and reported the first time.
+    void chunk_failed(std::uint32_t index, const std::string& problem);
     // Chunk `index`, from this thread's chunks at hand, else from the LRU (loading it).
     // The reference is valid until this thread's next call.
     const std::shared_ptr<const Loaded>& chunk_at_hand(std::uint32_t index);
@@ -134,6 +174,12 @@ private:
     CachedLensStats stats_;
     std::atomic<bool> reported_{false};
     tbb::enumerable_thread_specific<AtHand> at_hand_;
+
+    // plan_pass: per tile, the span of pixels in the planned pass (empty: no pass planned)
+    std::vector<PassSpan> span_;
+    tbb::enumerable_thread_specific<std::vector<PixelAtHand>> pixel_at_hand_;  // per range
+    std::atomic<std::uint64_t> pixels_read_{0}, frame_tables_read_{0}, pixels_traced_live_{0},
+        pixel_bytes_read_{0};
 
     friend tl::expected<std::unique_ptr<CachedLens>, std::string> open_cached_lens(
         const std::string&, const LiveLens&, int, std::uint64_t, SamplePlan, CachedLensOptions);

@@ -161,10 +161,10 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
 
     // --- live sources need the pupil grids; so does a cache that may still trace rays live -------
     if (s.source == LensRaySource::cached) {
-        const camera::CachedLensStats stats = s.cached->stats();
-        const bool verified_at_open =
-            s.cached->header().file_bytes <= options.cached.verify_at_open_max_bytes;
-        if (stats.bad_chunks > 0 || !verified_at_open)
+        // A chunk found bad at open is traced live: the grids now. One that fails later (a file
+        // too large to verify at open, or changed since) makes the render run again, with them
+        // (complete_lens_for_rerender): rare, and cheaper than building them for every render.
+        if (s.cached->stats().bad_chunks > 0)
             if (auto done = complete_lens(s); !done) return tl::unexpected(done.error());
     } else {
         if (auto done = complete_lens(s); !done) return tl::unexpected(done.error());
@@ -180,6 +180,9 @@ std::string lens_cache_summary(const LensSource& s) {
     if (s.source != LensRaySource::cached) return s.cache_summary;
     std::string summary = fmt::format("{} {}", camera::to_string(s.plan), s.cache_path);
     const camera::CachedLensStats stats = s.cached->stats();
+    if (stats.pixels_read > 0)
+        summary += fmt::format(", {} pixel frame{} read", stats.pixels_read,
+                               stats.pixels_read == 1 ? "" : "s");
     if (stats.bad_chunks > 0)
         summary += fmt::format(", {} bad chunk{} traced live", stats.bad_chunks,
                                stats.bad_chunks == 1 ? "" : "s");
@@ -189,7 +192,9 @@ std::string lens_cache_summary(const LensSource& s) {
 tl::expected<bool, std::string> complete_lens_for_rerender(LensSource& s) {
     if (s.source != LensRaySource::cached || s.pupil_grids) return false;
     const camera::CachedLensStats stats = s.cached->stats();
-    if (stats.chunks_traced_live == 0 && stats.samples_traced_live == 0) return false;
+    if (stats.chunks_traced_live == 0 && stats.samples_traced_live == 0 &&
+        stats.pixels_traced_live == 0)
+        return false;
     if (auto done = complete_lens(s); !done) return tl::unexpected(done.error());
     // The open cache keeps the blocked rays it traced in its chunk memory: open the file again
     // (its check at open now finds the bad chunks, already reported once).

@@ -19,10 +19,11 @@
 // found at open they are a note, found while rendering they go to options.on_problem.
 //
 // Set-up cost: make_live_lens's pupil grids and exposure calibration (0.1 to 0.4 s) serve only
-// live tracing. With a cache whose every chunk was verified at open and found good, the lens is
-// set up without them (lens_without_pupil_grids). Should the cache still have to trace rays live
-// during a render (a chunk that fails after the open-time check: an I/O error, the file rewritten
-// in place; a sample past the cache's spp), those rays come out blocked, and
+// live tracing. With a cache in which no chunk was found bad at open (small files are verified
+// whole at open, larger ones chunk by chunk as they are read: camera::CachedLensOptions), the lens
+// is set up without them (lens_without_pupil_grids). Should the cache still have to trace rays
+// live during a render (a chunk of a large file that fails when read, an I/O error, the file
+// rewritten in place; a sample past the cache's spp), those rays come out blocked, and
 // complete_lens_for_rerender() reports it after the render, builds the grids, and the render is
 // done again, now with exact live fallback.
 
@@ -94,8 +95,15 @@ inline void lens_source_rays(const LensSource& s, std::uint64_t seed, int x, int
     }
 }
 
+// Before a pass (no thread rendering): a pixel cache learns which pixels it samples and reads
+// just theirs (camera::CachedLens::plan_pass); else nothing.
+inline void plan_lens_pass(const LensSource& s, const std::vector<std::uint8_t>& live) {
+    if (s.source == LensRaySource::cached) s.cached->plan_pass(live);
+}
+
 // The summary line's cache field: "pixel caches/x.lbc" (", 2 bad chunks traced live" when some
-// were), "off (live)", "none (live)", "missing (live)", "rejected (<reason>), live".
+// were; ", 1234 pixel frames read" when the renderer planned its passes: plan_lens_pass),
+// "off (live)", "none (live)", "missing (live)", "rejected (<reason>), live".
 std::string lens_cache_summary(const LensSource& s);
 
 // After a render: when the cache had to trace rays live while the lens had no pupil grids (see

@@ -137,6 +137,10 @@ std::string cache_summary(const SceneCamera& camera) {
     return "n/a";
 }
 
+void plan_camera_pass(const SceneCamera& camera, const std::vector<std::uint8_t>& live) {
+    if (const auto* source = std::get_if<LensSource>(&camera.model)) plan_lens_pass(*source, live);
+}
+
 tl::expected<bool, std::string> prepare_rerender(SceneCamera& camera) {
     if (auto* source = std::get_if<LensSource>(&camera.model))
         return complete_lens_for_rerender(*source);

@@ -55,6 +55,10 @@ std::string cache_summary(const SceneCamera& camera);
 // the cache failed mid-render while the lens had no pupil grids; they are built now).
 tl::expected<bool, std::string> prepare_rerender(SceneCamera& camera);
 
+// Before a pass (no thread rendering): the pixels it samples (`live`, film width x height); a
+// pixel cache reads just theirs (lens_source.h).
+void plan_camera_pass(const SceneCamera& camera, const std::vector<std::uint8_t>& live);
+
 // Camera-space rays for samples [begin, begin + count) of pixel (x, y).
 inline void camera_rays(const SceneCamera& c, std::uint64_t seed, int x, int y, std::uint32_t begin,
                         int count, camera::CameraRay* out) {

@@ -16,8 +16,8 @@
 
 #include "common/color/rgb_to_spectrum.h"
 #include "common/color/wavelength_sampling.h"
-#include "render/scene/embree_scene.h"
 #include "render/integrator/integrator.h"
+#include "render/scene/embree_scene.h"
 #include "render/volume/medium.h"
 
 namespace lensbake::render {
@@ -172,10 +172,11 @@ tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCa
     // The whole loop is instantiated with and without media, and with and without the spectral
     // film, and chosen here, once.
     const auto passes = [&]<bool kMedia, bool kSpectral>(std::bool_constant<kMedia>,
-                                                          std::bool_constant<kSpectral>) {
+                                                         std::bool_constant<kSpectral>) {
         for (; !frame_done(sampler); end_pass(sampler)) {
             const std::uint32_t pass_end = sampler.passes[sampler.next_pass].end;
             const std::vector<int> live_tiles = centre_out_order(sampler);
+            plan_camera_pass(cam, sampler.live);
             tiles_done += tiles - static_cast<int>(live_tiles.size());
             arena.execute([&] {
                 // Tiles in order from one counter: TBB's range splitting would start the threads at
