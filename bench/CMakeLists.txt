@@ -24,3 +24,10 @@ if(TARGET lensbake_render)
     add_executable(camera_rays_time camera_rays_time.cpp)
     target_link_libraries(camera_rays_time PRIVATE lensbake_render CLI11::CLI11)
 endif()
+
+# The live camera's set-up (docs/BENCHMARKS.md, "Live camera set-up"):
+# build/bin/live_lens_setup_time SCENE [--repeat R] [--threads N]
+if(TARGET lensbake_render)
+    add_executable(live_lens_setup_time live_lens_setup_time.cpp)
+    target_link_libraries(live_lens_setup_time PRIVATE lensbake_render CLI11::CLI11)
+endif()

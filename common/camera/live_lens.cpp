@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <glm/vec2.hpp>
 
@@ -30,34 +31,34 @@ struct Lattice {
     double y(int j) const { return y0_mm + (y1_mm - y0_mm) * j / (ny - 1); }
 };
 
-// Traces lattice row j from the sensor point (r, 0); passed[i] = 1 for rays that get through
-// (the circular stop), stop[i] where they cross the stop's plane. bin >= 0 (a spectral lens):
-// at that wavelength bin; else at the d line.
-void trace_lattice_row(const LiveLens& lens, const Lattice& lattice, double r_mm, int j,
-                       std::vector<std::uint8_t>& passed, std::vector<glm::dvec2>* stop = nullptr,
-                       int bin = -1) {
-    passed.assign(static_cast<size_t>(lattice.nx), 0);
-    if (stop) stop->assign(static_cast<size_t>(lattice.nx), glm::dvec2(0.0));
+// Traces the points (columns[c], j), c < count, of the lattice from the sensor point (r, 0);
+// passed[c] = 1 for rays that get through (the circular stop), stop[c] where they cross the
+// stop's plane. bin >= 0 (a spectral lens): at that wavelength bin; else at the d line. Each
+// lane of the batched tracer is traced on its own (optics/trace.h), so a point's result does not
+// depend on which points share its batch.
+void trace_lattice_points(const LiveLens& lens, const Lattice& lattice, double r_mm, int j,
+                          const int* columns, int count, std::uint8_t* passed,
+                          glm::dvec2* stop = nullptr, int bin = -1) {
     const double qy = lattice.y(j);
     optics::RayBatch batch;
-    for (int begin = 0; begin < lattice.nx; begin += optics::kTraceBatch) {
-        const int count = std::min(optics::kTraceBatch, lattice.nx - begin);
-        for (int k = 0; k < count; ++k) {
+    for (int begin = 0; begin < count; begin += optics::kTraceBatch) {
+        const int n = std::min(optics::kTraceBatch, count - begin);
+        for (int k = 0; k < n; ++k) {
             batch.ox[k] = r_mm;
             batch.oy[k] = 0.0;
             batch.oz[k] = lens.sensor_z_mm;
-            batch.dx[k] = lattice.x(begin + k) - r_mm;
+            batch.dx[k] = lattice.x(columns[begin + k]) - r_mm;
             batch.dy[k] = qy;
             batch.dz[k] = lens.sampling_plane_z_mm - lens.sensor_z_mm;
             batch.bin[k] = static_cast<std::int16_t>(bin);
         }
         optics::trace_batch_to_object(
-            lens.trace_lens, batch, count,
+            lens.trace_lens, batch, n,
             stop ? optics::StopCrossing::report : optics::StopCrossing::skip,
             bin >= 0 && lens.spectral ? lens.spectral.get() : nullptr);
-        for (int k = 0; k < count; ++k) {
+        for (int k = 0; k < n; ++k) {
             passed[begin + k] = batch.reason[k] == optics::Blocked::none ? 1 : 0;
-            if (stop) (*stop)[begin + k] = {batch.stop_x[k], batch.stop_y[k]};
+            if (stop) stop[begin + k] = {batch.stop_x[k], batch.stop_y[k]};
         }
     }
 }
@@ -97,13 +98,26 @@ std::uint8_t sector_bits(const PolygonSectors& sectors, double theta, double hal
     return static_cast<std::uint8_t>(bits & all);
 }
 
+// What open_points may leave untraced: a point's only use is what it adds to the result, so a
+// point that cannot add anything is skipped (the results are exactly those of tracing every
+// point at every radius and wavelength).
+//   box:   the coarse probe, whose result is the bounding box of the open points (x range, top
+//          y): a point inside the box of the points already found open adds nothing.
+//   cells: the fine lattice, whose result is the grid cells with an open point (grids_of): a
+//          point whose every cell is already open (for a polygon stop: in every sector) adds
+//          nothing.
+// In both, a point already open (a polygon stop: in every sector) is not traced again.
+enum class Probe { box, cells };
+
 // Which lattice points let rays through from any of the sensor radii [r0, r1]: `open` for the
 // circular stop and, when `sector_open` is given (polygon stops), per point the sector bits of
-// the polygon sectors its stop crossing is inside of. The circle's region of a sensor point on
-// the +x axis is symmetric in y, and so are the stop crossings (mirrored), so only rows with
-// y >= 0 are traced.
+// the polygon sectors its stop crossing is inside of -- up to the points `probe` skips. The
+// circle's region of a sensor point on the +x axis is symmetric in y, and so are the stop
+// crossings (mirrored), so only rows with y >= 0 are traced. Rows in parallel, the radii and
+// wavelengths one after the other (each skips what the earlier ones opened).
 void open_points(const LiveLens& lens, const Lattice& lattice, double r0_mm, double r1_mm,
-                 std::vector<std::uint8_t>& open, std::vector<std::uint8_t>* sector_open) {
+                 Probe probe, std::vector<std::uint8_t>& open,
+                 std::vector<std::uint8_t>* sector_open) {
     const size_t points = static_cast<size_t>(lattice.nx) * lattice.ny;
     open.assign(points, 0);
     if (sector_open) sector_open->assign(points, 0);
@@ -111,8 +125,13 @@ void open_points(const LiveLens& lens, const Lattice& lattice, double r0_mm, dou
     // inside the polygon's inscribed circle a point is inside at every angle: no trigonometry
     const double inscribed_sq = lens.aperture.edge_mm * lens.aperture.edge_mm;
     constexpr std::uint8_t all = static_cast<std::uint8_t>((1u << kShapeSectors) - 1u);
-    std::vector<std::uint8_t> row;
-    std::vector<glm::dvec2> stop;
+    // a point is done when nothing traced at it could add to it
+    const auto done = [&](size_t p) {
+        return open[p] && (!sector_open || (*sector_open)[p] == all);
+    };
+    // cells: which cells are done, as of the start of each radius and wavelength
+    const int cells_x = (lattice.nx - 1) / kSub, cells_y = (lattice.ny - 1) / kSub;
+    std::vector<std::uint8_t> cell_done;
     // a spectral lens: the union over the probe wavelengths (live_lens.h), else the d line
     std::vector<int> bins{-1};
     if (lens.spectral) {
@@ -124,17 +143,75 @@ void open_points(const LiveLens& lens, const Lattice& lattice, double r0_mm, dou
         const int bin = bins[q / kRadiiPerBand];
         const int k = static_cast<int>(q % kRadiiPerBand);
         const double r = r0_mm + (r1_mm - r0_mm) * k / (kRadiiPerBand - 1);
-        for (int j = lattice.ny / 2; j < lattice.ny; ++j) {
-            trace_lattice_row(lens, lattice, r, j, row, sector_open ? &stop : nullptr, bin);
+        // what the earlier radii and wavelengths found: the box of open points, the done cells
+        double x_min = 0.0, x_max = -1.0, y_max = -1.0;  // empty
+        if (probe == Probe::box) {
+            for (int j = lattice.ny / 2; j < lattice.ny; ++j)
+                for (int i = 0; i < lattice.nx; ++i)
+                    if (open[static_cast<size_t>(j) * lattice.nx + i]) {
+                        const double x = lattice.x(i), y = lattice.y(j);
+                        if (x_max < x_min) x_min = x_max = x;
+                        x_min = std::min(x_min, x);
+                        x_max = std::max(x_max, x);
+                        y_max = std::max(y_max, y);
+                    }
+        } else if (q > 0) {
+            cell_done.assign(static_cast<size_t>(cells_x) * cells_y, 0);
+            tbb::parallel_for(0, cells_y, [&](int cy) {
+                for (int cx = 0; cx < cells_x; ++cx) {
+                    bool any = false;
+                    unsigned bits = 0;
+                    for (int sy = 0; sy <= kSub; ++sy)
+                        for (int sx = 0; sx <= kSub; ++sx) {
+                            const size_t p =
+                                static_cast<size_t>(cy * kSub + sy) * lattice.nx + cx * kSub + sx;
+                            any = any || open[p];
+                            if (sector_open) bits |= (*sector_open)[p];
+                        }
+                    cell_done[static_cast<size_t>(cy) * cells_x + cx] =
+                        any && (!sector_open || bits == all);
+                }
+            });
+        }
+        // cells: point (i, j) lies in the cells (i - 1) / kSub .. i / kSub (clamped) of each axis
+        const auto cells_done = [&](int i, int j) {
+            if (cell_done.empty()) return false;
+            const int cx0 = std::max(0, (i - 1) / kSub), cx1 = std::min(cells_x - 1, i / kSub);
+            const int cy0 = std::max(0, (j - 1) / kSub), cy1 = std::min(cells_y - 1, j / kSub);
+            for (int cy = cy0; cy <= cy1; ++cy)
+                for (int cx = cx0; cx <= cx1; ++cx)
+                    if (!cell_done[static_cast<size_t>(cy) * cells_x + cx]) return false;
+            return true;
+        };
+        const auto trace_row = [&](int j) {
             const size_t up = static_cast<size_t>(j) * lattice.nx;
             const size_t down = static_cast<size_t>(lattice.ny - 1 - j) * lattice.nx;
+            const double y = lattice.y(j);
+            int columns[kPupilGridCells * kSub + 1];
+            std::uint8_t passed[kPupilGridCells * kSub + 1];
+            glm::dvec2 stop[kPupilGridCells * kSub + 1];
+            static_assert(kPupilGridCells * kSub + 1 >= kCoarsePoints);
+            int count = 0;
             for (int i = 0; i < lattice.nx; ++i) {
-                if (!row[i]) continue;
+                if (done(up + i) && done(down + i)) continue;
+                if (probe == Probe::box && !sector_open && x_min <= lattice.x(i) &&
+                    lattice.x(i) <= x_max && y <= y_max)
+                    continue;
+                // the mirrored point's cells too: a polygon's sector bits are mirrored there
+                if (probe == Probe::cells && cells_done(i, j) && cells_done(i, lattice.ny - 1 - j))
+                    continue;
+                columns[count++] = i;
+            }
+            trace_lattice_points(lens, lattice, r, j, columns, count, passed,
+                                 sector_open ? stop : nullptr, bin);
+            for (int c = 0; c < count; ++c) {
+                if (!passed[c]) continue;
+                const int i = columns[c];
                 open[up + i] = 1;
                 open[down + i] = 1;
                 if (!sector_open) continue;
                 std::uint8_t* bits = sector_open->data();
-                const double rho_sq = stop[i].x * stop[i].x + stop[i].y * stop[i].y;
+                const double rho_sq = stop[c].x * stop[c].x + stop[c].y * stop[c].y;
                 if (rho_sq <= inscribed_sq) {
                     bits[up + i] = bits[down + i] = all;
                     continue;
@@ -142,11 +219,16 @@ void open_points(const LiveLens& lens, const Lattice& lattice, double r0_mm, dou
                 const double half_angle =
                     optics::polygon_half_angle_rad(lens.aperture, std::sqrt(rho_sq));
                 if (half_angle < -1e-9) continue;
-                const double theta = std::atan2(stop[i].y, stop[i].x);
+                const double theta = std::atan2(stop[c].y, stop[c].x);
                 bits[up + i] |= sector_bits(sectors, theta, half_angle);
                 bits[down + i] |= sector_bits(sectors, -theta, half_angle);  // the mirror
             }
-        }
+        };
+        // rows in parallel: row j writes only rows j and ny - 1 - j
+        tbb::parallel_for(tbb::blocked_range<int>(lattice.ny / 2, lattice.ny, 8),
+                          [&](const tbb::blocked_range<int>& rows) {
+                              for (int j = rows.begin(); j < rows.end(); ++j) trace_row(j);
+                          });
     }
 }
 
@@ -187,7 +269,7 @@ PupilGrid make_pupil_grid(const LiveLens& lens, double r0_mm, double r1_mm,
     const double e = lens.probe_extent_mm;
     Lattice coarse{-e, -e, e, e, kCoarsePoints, kCoarsePoints};
     std::vector<std::uint8_t> coarse_open;
-    open_points(lens, coarse, r0_mm, r1_mm, coarse_open, nullptr);
+    open_points(lens, coarse, r0_mm, r1_mm, Probe::box, coarse_open, nullptr);
     double x_min = e, x_max = -e, y_max = -1.0;
     for (int j = 0; j < coarse.ny; ++j)
         for (int i = 0; i < coarse.nx; ++i)
@@ -203,7 +285,8 @@ PupilGrid make_pupil_grid(const LiveLens& lens, double r0_mm, double r1_mm,
                  std::min(e, x_max + step),  std::min(e, y_max + step),
                  kPupilGridCells * kSub + 1, kPupilGridCells * kSub + 1};
     std::vector<std::uint8_t> fine_open, sector_open;
-    open_points(lens, fine, r0_mm, r1_mm, fine_open, sectors ? &sector_open : nullptr);
+    open_points(lens, fine, r0_mm, r1_mm, Probe::cells, fine_open,
+                sectors ? &sector_open : nullptr);
     if (sectors) grids_of(fine, sector_open.data(), sectors, kShapeSectors);
     PupilGrid circle;
     grids_of(fine, fine_open.data(), &circle, 1);
@@ -222,17 +305,23 @@ double on_axis_irradiance(const LiveLens& lens, const PupilGrid& centre) {
                 centre.y0_mm + (n - 0.5) * h,
                 n,
                 n};
+    // rows traced in parallel, then summed in order (the same sum, bit for bit, for any threads)
+    std::vector<std::uint8_t> passed(static_cast<size_t>(n) * n);
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, 8), [&](const tbb::blocked_range<int>& rows) {
+        int columns[n];
+        for (int i = 0; i < n; ++i) columns[i] = i;
+        for (int j = rows.begin(); j < rows.end(); ++j)
+            trace_lattice_points(lens, mid, 0.0, j, columns, n,
+                                 passed.data() + static_cast<size_t>(j) * n);
+    });
     const double dz = lens.sampling_plane_z_mm - lens.sensor_z_mm;
     double sum = 0.0;
-    std::vector<std::uint8_t> row;
-    for (int j = 0; j < n; ++j) {
-        trace_lattice_row(lens, mid, 0.0, j, row);
+    for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
-            if (!row[i]) continue;
+            if (!passed[static_cast<size_t>(j) * n + i]) continue;
             const double cos2 = dz * dz / (mid.x(i) * mid.x(i) + mid.y(j) * mid.y(j) + dz * dz);
             sum += cos2 * cos2;
         }
-    }
     return sum * w * h / (dz * dz);
 }
 

@@ -613,6 +613,10 @@ LENSBAKE_ALLOW_LOCAL_STORE_DATA_RACES void trace_lanes_to_object(const TraceLens
                 stop_y[l] = status[l] == kPassing ? oy[l] : stop_y[l];
             }
         }
+        // every lane blocked: the surfaces left change nothing (a blocked lane keeps its state)
+        std::int64_t passing_lanes = 0;
+        for (int l = 0; l < N; ++l) passing_lanes += status[l] == kPassing ? 1 : 0;
+        if (passing_lanes == 0) break;
     }
     for (int l = 0; l < N; ++l) normalise(dx[l], dy[l], dz[l]);
 
