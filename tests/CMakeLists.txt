@@ -21,5 +21,8 @@ foreach(src ${LENSBAKE_TEST_SOURCES})
         target_link_libraries(${name} PRIVATE OpenVDB::openvdb)
     endif()
     target_compile_definitions(${name} PRIVATE LENSBAKE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-    catch_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    # LENSBAKE_SETUP_CACHE=off: no test writes remembered pupil grids into the user's cache
+    # folder (tests/pupil_grid_file_test.cpp gives its own folder)
+    catch_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                         PROPERTIES ENVIRONMENT "LENSBAKE_SETUP_CACHE=off")
 endforeach()

@@ -427,10 +427,16 @@ tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup) {
     return lens;
 }
 
-tl::expected<void, std::string> add_pupil_grids(LiveLens& lens) {
+std::size_t shaped_band_count(const LiveLens& lens) {
     const bool polygon =
         lens.aperture.shape.kind == optics::StopShapeKind::polygon && !lens.aperture.circle;
-    lens.shaped_bands.assign(polygon ? size_t{kRadialBands} * kShapeSectors : 0, PupilGrid{});
+    return polygon ? lens.bands.size() * kShapeSectors : 0;
+}
+
+tl::expected<void, std::string> add_pupil_grids(LiveLens& lens) {
+    lens.bands.assign(kRadialBands, PupilGrid{});
+    lens.shaped_bands.assign(shaped_band_count(lens), PupilGrid{});
+    const bool polygon = !lens.shaped_bands.empty();
     tbb::parallel_for(0, kRadialBands, [&](int b) {
         lens.bands[b] = make_pupil_grid(
             lens, lens.field_radius_mm * b / kRadialBands,

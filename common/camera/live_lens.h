@@ -110,9 +110,13 @@ tl::expected<LiveLens, std::string> make_live_lens(const LensSetup& setup);
 // optics, the sensor position and the tracer, without pupil grids (every band empty, so
 // live_lens_rays blocks every sample) and without exposure calibration (weight_scale 0): enough
 // for cache keys and for rays read from a cache. add_pupil_grids: the grids and the calibration,
-// tracing for 0.1-0.4 s; make_lens_optics + add_pupil_grids == make_live_lens.
+// tracing for 0.05-0.5 s; make_lens_optics + add_pupil_grids == make_live_lens (and
+// cache/pupil_grid_file.h remembers them between runs).
 tl::expected<LiveLens, std::string> make_lens_optics(const LensSetup& setup);
 tl::expected<void, std::string> add_pupil_grids(LiveLens& lens);
+
+// Whether add_pupil_grids fills shaped_bands (a polygon stop that is not a circle), and how many.
+std::size_t shaped_band_count(const LiveLens& lens);
 
 // Camera rays for samples [sample_begin, sample_begin + count) of pixel (x, y). Blocked
 // samples come back with weight 0. Pure function of (seed, pixel, sample index).

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "common/cache/pupil_grid_file.h"
 #include "common/camera/tiles.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
@@ -37,7 +38,8 @@ std::string without_path(const std::string& error, const std::string& path) {
 // radial sources point at it). Only while no render runs.
 tl::expected<void, std::string> complete_lens(LensSource& s) {
     if (s.pupil_grids) return {};
-    if (auto grids = camera::add_pupil_grids(*s.live); !grids) return tl::unexpected(grids.error());
+    auto grids = cache::add_pupil_grids_remembered(*s.live, s.pupil_grid_folder);
+    if (!grids) return tl::unexpected(grids.error());
     s.pupil_grids = true;
     return {};
 }
@@ -67,6 +69,8 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
     s.seed = seed;
     s.spp = spp;
     s.live = std::make_unique<camera::LiveLens>();
+    if (options.remember_pupil_grids)
+        s.pupil_grid_folder = cache::pupil_grid_folder(options.cache_dir);
     const bool want_cache = options.cache != "off";
 
     // --- the lens: without pupil grids while a cache may make them unnecessary -----------------
@@ -76,10 +80,10 @@ tl::expected<LensSource, std::string> make_lens_source(const camera::LensSetup& 
         if (optics_only) *s.live = std::move(*optics_only), have_lens = true;
     }
     if (!have_lens) {  // no cache wanted, or a broken set-up: make_live_lens says what is wrong
-        auto full = camera::make_live_lens(setup);
-        if (!full) return tl::unexpected(full.error());
-        *s.live = std::move(*full);
-        s.pupil_grids = true;
+        auto optics_only = camera::make_lens_optics(setup);
+        if (!optics_only) return tl::unexpected(optics_only.error());
+        *s.live = std::move(*optics_only);
+        if (auto done = complete_lens(s); !done) return tl::unexpected(done.error());
     }
 
     // --- the cache -------------------------------------------------------------------------------

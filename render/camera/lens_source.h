@@ -16,13 +16,14 @@
 // A cache in use says "<plan> <path>"; chunks it finds corrupt are traced live (identical rays):
 // found at open they are a note, found while rendering they go to options.on_problem.
 //
-// Set-up cost: make_live_lens's pupil grids and exposure calibration (0.1 to 0.4 s) serve only
-// live tracing. With a cache whose every chunk was verified at open and found good, the lens is
-// set up without them (lens_without_pupil_grids). Should the cache still have to trace rays live
-// during a render (a chunk that fails after the open-time check: an I/O error, the file rewritten
-// in place; a sample past the cache's spp), those rays come out blocked, and
-// complete_lens_for_rerender() reports it after the render, builds the grids, and the render is
-// done again, now with exact live fallback.
+// Set-up cost: make_live_lens's pupil grids and exposure calibration (0.05 to 0.5 s, about a
+// millisecond when cache/pupil_grid_file.h has them from an earlier run) serve only live tracing.
+// With a cache whose every chunk was verified at open and found good, the lens is set up without
+// them (lens_without_pupil_grids). Should the cache still have to trace rays live during a render
+// (a chunk that fails after the open-time check: an I/O error, the file rewritten in place; a
+// sample past the cache's spp), those rays come out blocked, and complete_lens_for_rerender()
+// reports it after the render, builds the grids, and the render is done again, now with exact live
+// fallback.
 
 #include <cstdint>
 #include <functional>
@@ -48,6 +49,10 @@ struct LensSourceOptions {
     bool cache_given = false;  // given on the command line: a pinhole or thin lens notes it ignores
     bool plan_given = false;   // them
     std::string cache_dir = cache::default_cache_dir();  // where "auto" looks
+    // The pupil grids of live tracing are remembered in cache_dir (cache/pupil_grid_file.h),
+    // whatever `cache` says: they never change an image, only the set-up's time. Off here or
+    // with LENSBAKE_SETUP_CACHE=off.
+    bool remember_pupil_grids = true;
     // Memory budget and open-time verification of the cache. Its on_problem receives problems
     // found while rendering (from a worker thread, once); those found at open become a note.
     camera::CachedLensOptions cached;
@@ -60,7 +65,8 @@ struct LensSource {
     int spp = 0;
     // Heap-held: the cached and live radial sources keep pointers to it.
     std::unique_ptr<camera::LiveLens> live;
-    bool pupil_grids = false;  // `live` is make_live_lens's (else: lens_without_pupil_grids's)
+    bool pupil_grids = false;       // `live` is make_live_lens's (else: lens_without_pupil_grids's)
+    std::string pupil_grid_folder;  // where its pupil grids are remembered ("" = nowhere)
     std::unique_ptr<camera::LiveRadialLens> live_radial;  // source live_radial
     std::unique_ptr<camera::CachedLens> cached;           // source cached
     camera::CachedLensOptions cached_options;             // what it was opened with
