@@ -18,7 +18,7 @@
 // payload: weight_scale (f64), band count, shaped band count (u32 each), then per grid (bands,
 // then shaped bands) x0, y0, cell_w, cell_h, open_area (f64 each, mm / mm^2), then its open cells
 // (ascending) as runs of consecutive cell indices: the run count (u32), then per run its first
-// cell and its length - 1 (u16 each). About 0.1 MB for a lens, 0.5 MB with a polygon stop.
+// cell and its length - 1 (u16 each). About 35 KB for a lens, 0.3 MB with a polygon stop.
 //
 // The key (XXH3-64) covers everything that fixes the grids: the lens cache's key fields that do
 // (cache::make_cache_key: the lens file's content, sensor size, focus, the diaphragm after
