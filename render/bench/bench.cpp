@@ -27,6 +27,7 @@
 #include "common/config/cli.h"
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
+#include "render/bench/end_to_end.h"
 #include "render/bench/plot_svg.h"
 #include "render/camera/lens_source.h"
 #include "render/camera/scene_camera.h"
@@ -1031,6 +1032,13 @@ int bench_command(int argc, char** argv) {
     app.add_option("--threads", threads, "renderer threads (default: every core)")
         ->check(CLI::Range(1, 4096));
     app.add_flag("--keep-caches", keep_caches, "keep the baked caches in OUT/caches");
+    std::vector<std::string> regimes;
+    app.add_option("--regimes", regimes,
+                   "what to run, comma separated: curve (time against error), preview (320x180, "
+                   "16 spp), final (1920x1080, 16 spp), workflow (one lens, six scenes); default "
+                   "all, --quick: curve,preview")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"curve", "preview", "final", "workflow"}));
     if (const auto done = config::parse_command_line(app, argc, argv, "render bench")) return *done;
     const auto fail = [](const std::string& m) {
         fmt::print(stderr, "render bench: {}\n", m);
@@ -1038,7 +1046,24 @@ int bench_command(int argc, char** argv) {
     };
 
     BenchSettings s = quick ? quick_bench_settings() : BenchSettings{};
-    if (scenes.empty()) scenes = default_bench_scenes();
+    if (regimes.empty())
+        regimes = quick ? std::vector<std::string>{"curve", "preview"}
+                        : std::vector<std::string>{"curve", "preview", "final", "workflow"};
+    const auto wants = [&](const char* r) {
+        return std::find(regimes.begin(), regimes.end(), r) != regimes.end();
+    };
+    EndToEndSettings e2e;
+    if (scenes.empty()) {
+        e2e.scenes =
+            quick ? std::vector<EndToEndScene>{end_to_end_scenes().front()} : end_to_end_scenes();
+        scenes = default_bench_scenes();
+    } else {
+        for (const std::string& p : scenes) {
+            const std::string found = config::resolve_scene_path(p, ".");
+            if (!found.empty())
+                e2e.scenes.push_back({std::filesystem::path(found).stem().string(), found, {}});
+        }
+    }
     for (const std::string& p : scenes) {
         const std::string found = config::resolve_scene_path(p, ".");
         if (found.empty()) return fail(fmt::format("{}: scene file not found", p));
@@ -1073,13 +1098,32 @@ int bench_command(int argc, char** argv) {
     };
 
     const auto t0 = Clock::now();
-    auto report = run_benchmark(s);
-    if (!report) return fail(report.error());
-    fmt::print("\n{}\n", report->summary_markdown);
-    fmt::print("render bench: wrote {}, {}, {}", report->csv_path, report->caches_csv_path,
-               report->summary_path);
-    for (const std::string& p : report->plot_paths) fmt::print(", {}", p);
-    fmt::print(" in {:.1f} s\n", seconds_since(t0));
+    if (wants("curve")) {
+        auto report = run_benchmark(s);
+        if (!report) return fail(report.error());
+        fmt::print("\n{}\n", report->summary_markdown);
+        fmt::print("render bench: wrote {}, {}, {}", report->csv_path, report->caches_csv_path,
+                   report->summary_path);
+        for (const std::string& p : report->plot_paths) fmt::print(", {}", p);
+        fmt::print(" in {:.1f} s\n", seconds_since(t0));
+    }
+    if (wants("preview"))
+        e2e.regimes.push_back(quick ? EndToEndRegime{"preview", 160, 90, 16}
+                                    : EndToEndRegime{"preview", 320, 180, 16});
+    if (wants("final")) e2e.regimes.push_back({"final", 1920, 1080, 16});
+    e2e.workflow = wants("workflow");
+    if (!e2e.regimes.empty() || e2e.workflow) {
+        const auto t1 = Clock::now();
+        e2e.repeats = quick ? 1 : repeats.value_or(3);
+        e2e.threads = s.threads;
+        e2e.out_dir = s.out_dir;
+        e2e.on_message = s.on_message;
+        auto report = run_end_to_end(e2e);
+        if (!report) return fail(report.error());
+        fmt::print("\n{}\n", report->summary_markdown);
+        fmt::print("render bench: wrote {}, {} in {:.1f} s\n", report->csv_path,
+                   report->summary_path, seconds_since(t1));
+    }
     return 0;
 }
 
