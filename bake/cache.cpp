@@ -38,6 +38,8 @@
 
 #include "bake/commands.h"
 #include "common/cache/key.h"
+#include "common/cache/pupil_grid_file.h"
+#include "common/cache/reader.h"
 #include "common/cache/writer.h"
 #include "common/camera/camera_config.h"
 #include "common/camera/camera_options.h"
@@ -60,6 +62,7 @@ struct CacheArgs {
     std::string cache_dir;
     int level = cache::kDefaultZstdLevel;
     bool no_shuffle = false;
+    bool if_missing = false;
     int threads = 0;
 };
 
@@ -125,7 +128,13 @@ int run_cache(const CacheArgs& args) {
     }
 
     const auto t0 = std::chrono::steady_clock::now();
-    auto lens = camera::make_live_lens(cam->setup);
+    // the live lens, its pupil grids remembered in the cache folder as render's are
+    auto lens = camera::make_lens_optics(cam->setup);
+    if (lens) {
+        auto grids = cache::add_pupil_grids_remembered(
+            *lens, cache::pupil_grid_folder(cache::default_cache_dir()));
+        if (!grids) lens = tl::unexpected(grids.error());
+    }
     if (!lens) {
         fmt::print(stderr, "bake cache: {}\n", lens.error());
         return 1;
@@ -148,6 +157,21 @@ int run_cache(const CacheArgs& args) {
         std::error_code ec;
         std::filesystem::create_directories(dir, ec);
         path = (std::filesystem::path(dir) / cache::cache_file_name(*key)).string();
+    }
+
+    if (args.if_missing) {  // a valid cache for this camera already there: nothing to do
+        std::error_code ec;
+        if (std::filesystem::exists(path, ec)) {
+            const auto reader = cache::CacheReader::open(path);
+            if (reader && !cache::key_mismatch((*reader)->header().key, *key)) {
+                fmt::print("bake cache: {} is already baked for this camera (--if-missing)\n",
+                           path);
+                return 0;
+            }
+            fmt::print(stderr, "bake cache: {}: {}: baking it again\n", path,
+                       reader ? std::string("a cache for another camera")
+                              : reader.error().substr(path.size() + 2));
+        }
     }
 
     cache::BakeOptions options;
@@ -239,6 +263,8 @@ void add_cache_command(CLI::App& app, int& exit_code) {
                     "Cache folder (default: LENSBAKE_CACHE_DIR, else caches/)");
     cmd->add_option("--level", args->level, "zstd level (default 3)")->check(CLI::Range(1, 19));
     cmd->add_flag("--no-shuffle", args->no_shuffle, "Do not byte-shuffle records before zstd");
+    cmd->add_flag("--if-missing", args->if_missing,
+                  "Bake only if the output is not already a valid cache for this camera");
     cmd->add_option("--threads", args->threads, "Threads (default: every core)")
         ->check(CLI::Range(1, 4096));
     cmd->callback([args, &exit_code] {

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 
+#include "common/cache/reader.h"
 #include "common/camera/camera_overrides.h"
 #include "common/config/names.h"
 #include "common/config/search_path.h"
@@ -105,6 +106,31 @@ TEST_CASE("camera overrides: exclusive options clear each other", "[camera][conf
     CHECK_FALSE(s.camera.focal_length_mm);  // the realistic camera's lens fixes it
 }
 
+TEST_CASE(
+    "camera overrides: --camera thinlens on a lens with a shaped stop drops the shape, "
+    "with a note",
+    "[camera][config]") {
+    Set s = realistic();
+    s.camera.aperture.blades = 6;
+    s.camera.aperture.rotation_deg = 15.0;
+    CameraOverrides c;
+    c.type = CameraType::thin_lens;
+    const auto notes = apply_overrides(s.camera, s.film, c, {}, "t.json");
+    REQUIRE(notes);
+    CHECK(s.camera.type == CameraType::thin_lens);
+    CHECK_FALSE(s.camera.aperture.any());
+    REQUIRE(notes->size() == 1);
+    CHECK(notes->front() ==
+          "--camera thinlens: the scene's aperture shape ignored (only the "
+          "realistic camera has a diaphragm to shape)");
+    // a shape asked for on the same command line contradicts the camera: still an error
+    Set t = realistic();
+    c.blades = 5;
+    const auto refused = apply_overrides(t.camera, t.film, c, {}, "t.json");
+    REQUIRE_FALSE(refused);
+    CHECK_THAT(refused.error(), Contains("camera.aperture_blades: only the realistic camera"));
+}
+
 TEST_CASE("camera overrides: a lens named on the command line is looked for on the search path",
           "[camera][config]") {
     Set s = realistic();
@@ -199,6 +225,29 @@ TEST_CASE("command line: bake cache --scene takes render's overrides, and render
     REQUIRE(rendered.exit_code == 0);
     CHECK_THAT(rendered.output, Contains("realistic cached"));
     CHECK_THAT(rendered.output, Contains("30x20"));
+
+    // --if-missing: the cache is there and fits, nothing is baked (the file is not rewritten)
+    fs::path cache_file;
+    for (const auto& e : fs::directory_iterator(caches))
+        if (e.path().extension() == ".lbc") cache_file = e.path();
+    REQUIRE_FALSE(cache_file.empty());
+    const auto written = fs::last_write_time(cache_file);
+    const auto again = run("bake", fmt::format("cache --scene {} {} --cache-dir {} --if-missing",
+                                               scene.string(), overrides, caches.string()));
+    CAPTURE(again.output);
+    CHECK(again.exit_code == 0);
+    CHECK_THAT(again.output, Contains("is already baked for this camera (--if-missing)"));
+    CHECK(fs::last_write_time(cache_file) == written);
+    // ... and a file that is not this camera's cache is baked over, with a note
+    std::ofstream(temp_dir() / "junk.lbc") << "not a cache";
+    const auto over =
+        run("bake", fmt::format("cache --scene {} {} -o {} --if-missing", scene.string(), overrides,
+                                (temp_dir() / "junk.lbc").string()));
+    CAPTURE(over.output);
+    CHECK(over.exit_code == 0);
+    CHECK_THAT(over.output, Contains("not a lens cache"));
+    CHECK_THAT(over.output, Contains("baking it again"));
+    CHECK(cache::CacheReader::open((temp_dir() / "junk.lbc").string()));
 
     // without the cache: the hint is the bake command with the same overrides, one line
     const auto live =

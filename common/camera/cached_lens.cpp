@@ -367,29 +367,51 @@ void cached_lens_rays(CachedLens& lens, int x, int y, std::uint32_t sample_begin
             // radial_plan_rays_prefetched's loop (the same samples, entries and rotation, so the
             // rays are the live radial plan's bit for bit), with each group's chunks held until
             // the group is done: the entries are looked up and fetched ahead first, used after.
+            // A group that switches chunks at most kThreadChunks times finds them all still at
+            // hand when its rays are made (the thread's last kThreadChunks chunks): it needs no
+            // reference counts of its own, whose atomic updates on a chunk that both threads use
+            // cost more than the lookups. A group that switches more often holds its chunks.
             constexpr int kGroup = 16;
             RadialSample smp[kGroup];
             const RadialEntry* e[kGroup];
             std::shared_ptr<const CachedLens::Loaded> held[kGroup];
             for (int k0 = 0; k0 < count; k0 += kGroup) {
                 const int n = std::min(kGroup, count - k0);
-                int holding = 0;
-                std::uint32_t current = ~0u, first_bin = 0;
-                for (int i = 0; i < n; ++i) {
+                for (int i = 0; i < n; ++i)
                     smp[i] = radial_sample(setup, lens.radial_, h.key.seed, x, y,
                                            sample_begin + static_cast<std::uint32_t>(k0 + i));
+                const auto entry = [&](const CachedLens::Loaded& chunk, std::uint32_t first_bin,
+                                       const RadialSample& q) {
+                    const RadialEntry* p =
+                        &chunk.entries()[static_cast<std::size_t>(q.bin - first_bin) * m + q.entry];
+                    __builtin_prefetch(p);
+                    __builtin_prefetch(reinterpret_cast<const char*>(p) + sizeof(RadialEntry) - 1);
+                    return p;
+                };
+                int holding = 0, switches = 0;
+                std::uint32_t current = ~0u, first_bin = 0;
+                const CachedLens::Loaded* at = nullptr;
+                for (int i = 0; i < n && switches <= CachedLens::kThreadChunks; ++i) {
                     const std::uint32_t c = smp[i].bin / per;
                     if (c != current) {
-                        held[holding++] = lens.chunk_at_hand(c);
+                        if (++switches > CachedLens::kThreadChunks) break;
+                        at = lens.chunk_at_hand(c).get();
                         current = c;
                         first_bin = lens.chunks_[c].first;
                     }
-                    e[i] = &held[holding - 1]
-                                ->entries()[static_cast<std::size_t>(smp[i].bin - first_bin) * m +
-                                            smp[i].entry];
-                    __builtin_prefetch(e[i]);
-                    __builtin_prefetch(reinterpret_cast<const char*>(e[i]) + sizeof(RadialEntry) -
-                                       1);
+                    e[i] = entry(*at, first_bin, smp[i]);
+                }
+                if (switches > CachedLens::kThreadChunks) {  // hold this group's chunks
+                    current = ~0u;
+                    for (int i = 0; i < n; ++i) {
+                        const std::uint32_t c = smp[i].bin / per;
+                        if (c != current) {
+                            held[holding++] = lens.chunk_at_hand(c);
+                            current = c;
+                            first_bin = lens.chunks_[c].first;
+                        }
+                        e[i] = entry(*held[holding - 1], first_bin, smp[i]);
+                    }
                 }
                 for (int i = 0; i < n; ++i)
                     out[k0 + i] = radial_entry_ray(*e[i], smp[i].cos_phi, smp[i].sin_phi,

@@ -77,7 +77,20 @@ tl::expected<std::vector<std::string>, std::string> apply_overrides(CameraConfig
     }
 
     // --- the camera and its lens --------------------------------------------------------------
-    if (c.type) cam.type = *c.type;
+    if (c.type) {
+        cam.type = *c.type;
+        // --camera thinlens / pinhole on a scene whose lens has a shaped stop: the shape is the
+        // lens's, and goes with it (a shape given on the command line too is still an error)
+        const bool shape_given =
+            c.blades || !c.aperture_mask.empty() || c.aperture_rotation_deg || c.aperture_roundness;
+        if (cam.type != CameraType::realistic && cam.aperture.any() && !shape_given) {
+            notes.push_back(fmt::format(
+                "--camera {}: the scene's aperture shape ignored (only the realistic camera has a "
+                "diaphragm to shape)",
+                to_string(cam.type)));
+            cam.aperture = {};
+        }
+    }
     if (!c.lens.empty()) {
         auto lens = resolve_option_file(c.lens, "--lens");
         if (!lens) return tl::unexpected(lens.error());

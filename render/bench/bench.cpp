@@ -71,9 +71,9 @@ camera::SamplePlan sample_plan(BenchMode mode) {
 }
 
 std::vector<std::string> default_bench_scenes() {
-    return {"scenes/fig12-spheres.json",   "scenes/fig11-bunnies.json",
-            "scenes/fig10-defocus-0.json", "scenes/fig10-defocus-1.json",
-            "scenes/fig10-defocus-2.json", "scenes/fig10-defocus-3.json"};
+    return {"scenes/fig12-spheres.json", "scenes/fig11-bunnies.json",
+            "scenes/chromatic-aberration.json", "scenes/fig12-spheres-canon.json",
+            "scenes/bokeh-hexagon.json"};
 }
 
 BenchSettings quick_bench_settings() {
@@ -241,6 +241,7 @@ tl::expected<std::uint64_t, std::string> build_id() {
 camera::CameraConfig with_type(const camera::CameraConfig& c, camera::CameraType type) {
     camera::CameraConfig out = c;
     out.type = type;
+    if (type != camera::CameraType::realistic) out.aperture = {};  // the lens's stop shape
     return out;
 }
 
@@ -1012,7 +1013,9 @@ int bench_command(int argc, char** argv) {
     std::optional<std::vector<int>> spp;
     std::optional<std::vector<double>> targets;
     bool keep_caches = false;
-    app.add_option("scenes", scenes, "scene files (default: the Figure 10, 11 and 12 scenes)");
+    app.add_option("scenes", scenes,
+                   "scene files (default: Figure 12, the bunnies, the spectral, aspheric and "
+                   "hexagonal-stop scenes)");
     app.add_flag("--quick", quick,
                  "small settings: under two minutes on two cores (CI smoke test)");
     app.add_option("--out", out, "output folder (default out/bench, --quick: out/bench-quick)");

@@ -1,6 +1,7 @@
 #pragma once
-// `render bench [SCENES...] [--quick] [--out DIR]`: run time against error for every way the
-// renderer can make an image of a scene (docs/BENCHMARKS.md, "Run time against error").
+// `render bench [SCENES...] [--quick] [--out DIR] [--regimes ...]`: run time against error for
+// every way the renderer can make an image of a scene (docs/BENCHMARKS.md, "Run time against
+// error"), and (--regimes) the end-to-end runs of end_to_end.h.
 //
 // Per scene: a reference image (the realistic camera traced live, uniform, reference_spp samples,
 // another seed than the runs', so that its noise is independent of theirs), then every mode at
@@ -48,7 +49,7 @@
 //
 // | option          | default                   | --quick        | meaning                      |
 // |-----------------|---------------------------|----------------|------------------------------|
-// | SCENES          | Figure 12, 11, 10 (0-3)   | same           | scene files                  |
+// | SCENES          | default_bench_scenes()    | same           | scene files                  |
 // | --out           | out/bench                 | out/bench-quick| output folder                |
 // | --width         | 128                       | 48             | image width, px (height: the |
 // |                 |                           |                | scene's aspect)              |
@@ -61,6 +62,10 @@
 // | --modes         | all                       | all            | modes to run (names above)   |
 // | --threads       | every core                | every core     | renderer threads             |
 // | --keep-caches   | off                       | off            | keep DIR/caches after a scene|
+// | --regimes       | curve,preview,final,      | curve,preview  | curve: this file's time      |
+// |                 | workflow                  | (160 x 90)     | against error; the others end|
+// |                 |                           |                | to end, in processes         |
+// |                 |                           |                | (end_to_end.h)               |
 // Repetitions are interleaved: every run renders once, then every run again (in reverse order),
 // so that a burst of load on shared cores falls on all modes alike rather than on one.
 
@@ -140,7 +145,8 @@ struct BenchSettings {
     std::function<void(const std::string&)> on_message;
 };
 
-// The scenes the issue names: Figure 12 spheres, Figure 11 bunnies, Figure 10 defocus 0-3.
+// Figure 12 spheres, Figure 11 bunnies, the spectral chromatic-aberration scene, Figure 12
+// through the aspheric Canon RF 50 mm, the hexagonal-stop bokeh scene.
 std::vector<std::string> default_bench_scenes();
 
 // --quick (the table above): under two minutes on two cores, a CI smoke test (no figures

@@ -103,8 +103,7 @@ std::vector<EndToEndScene> end_to_end_scenes() {
     return {scene("fig12", "scenes/fig12-spheres.json"),
             scene("bunny", "scenes/fig11-bunnies.json"),
             scene("spectral", "scenes/chromatic-aberration.json"),
-            scene("canon-fig12", "scenes/fig12-spheres.json",
-                  {"--lens", config::resolve_data_path("lenses/canon-rf-50mm-f1.8.lens", ".")}),
+            scene("canon-fig12", "scenes/fig12-spheres-canon.json"),
             scene("hexagon", "scenes/bokeh-hexagon.json")};
 }
 

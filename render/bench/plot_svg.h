@@ -17,9 +17,9 @@
 // decades. Series get colours and marker shapes in turn (ten of each). Errors: no point at all,
 // or a point that is not finite and positive (a log axis cannot show it).
 
-#include "common/image/xml_escape.h"
 #include <string>
 #include <vector>
+#include "common/image/xml_escape.h"
 
 #include <tl/expected.hpp>
 
