@@ -37,11 +37,24 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// A pixel's sums for RGB samples.
+PixelSums rgb_sums(const std::vector<glm::dvec3>& values) {
+    PixelSums p;
+    for (const glm::dvec3& c : values) {
+        p.sum += c;
+        p.sum_c2 += c * c;
+        p.sum_y2 += luminance_d(c) * luminance_d(c);
+        ++p.samples;
+    }
+    return p;
+}
+
 // A pixel's sums for grey samples (luminance of (v, v, v) is v: the weights add up to 1).
 PixelSums grey_sums(const std::vector<double>& values) {
     PixelSums p;
     for (double v : values) {
         p.sum += glm::dvec3(v);
+        p.sum_c2 += glm::dvec3(v * v);
         p.sum_y2 += v * v;
         ++p.samples;
     }
@@ -185,14 +198,56 @@ TEST_CASE("adaptive: the relative error of worked examples", "[render][adaptive]
     CHECK(relative_error(grey_sums({0.7, 0.7, 0.7}), 1.0) == Approx(0.0).margin(1e-7));
     CHECK(relative_error(grey_sums({0.0, 0.0}), 1.0) == 0.0);
     CHECK(std::isinf(relative_error(grey_sums({5.0}), 1.0)));
-    // colour: only luminance counts, 0.2126 R + 0.7152 G + 0.0722 B
-    PixelSums red;
-    red.sum = glm::dvec3(4.0, 0.0, 0.0);  // samples (0,0,0), (4,0,0): luminance 0 and 0.8504
-    red.sum_y2 = 0.8504 * 0.8504;
-    red.samples = 2;
-    // m = 0.4252, s^2 = 2 * 0.4252^2, s^2 / n = 0.4252^2
+    // colour: samples (0,0,0), (4,0,0). Red: m = 2, s^2 = (16 - 2 * 4) / 1 = 8, s^2 / n = 4,
+    // bright: 2 / 2; green and blue are constant 0 (no error); e is the largest channel's
+    const PixelSums red = rgb_sums({glm::dvec3(0.0), glm::dvec3(4.0, 0.0, 0.0)});
+    const glm::dvec3 v = channel_variance_of_mean(red);
+    CHECK(v.x == Approx(4.0));
+    CHECK(v.y == 0.0);
+    CHECK(v.z == 0.0);
+    const glm::dvec3 e = channel_relative_errors(red, 1.0);
+    CHECK(e.x == Approx(2.0 / (1e-4 + 2.0)));
+    CHECK(e.y == 0.0);
+    CHECK(e.z == 0.0);
+    CHECK(relative_error(red, 1.0) == Approx(2.0 / (1e-4 + 2.0)));
+    // variance_of_mean is still the luminance's: luminance 0 and 0.8504, m = 0.4252,
+    // s^2 = 2 * 0.4252^2, s^2 / n = 0.4252^2 (and the luminance rule: dark, / sqrt(m))
     CHECK(variance_of_mean(red) == Approx(0.4252 * 0.4252));
-    CHECK(relative_error(red, 1.0) == Approx(0.4252 / (1e-4 + std::sqrt(0.4252))));
+    CHECK(luminance_relative_error(red, 1.0) == Approx(0.4252 / (1e-4 + std::sqrt(0.4252))));
+    // a negative channel mean (the spectral film's out-of-gamut samples) is judged by |m|
+    const PixelSums negative = rgb_sums({glm::dvec3(0.0, -2.0, 0.0), glm::dvec3(0.0, 0.0, 0.0)});
+    CHECK(channel_relative_errors(negative, 1.0).y == Approx(1.0 / (1e-4 + 1.0)));
+    CHECK(std::isinf(channel_relative_errors(rgb_sums({glm::dvec3(1.0)}), 1.0).x));
+}
+
+TEST_CASE("adaptive: a noisy red channel keeps a pixel live that luminance calls converged",
+          "[render][adaptive]") {
+    // 64 samples: red alternates 0.2 and 0.8 (mean 0.5, s^2 = 0.09 * 64 / 63), green and blue
+    // are 1 throughout. Red: se = sqrt(0.09 / 63) = 0.0378 over sqrt(0.5): e_R = 0.053. The
+    // luminance sees 0.2126 of red's deviation on a mean of 0.894: 0.2126 * 0.0378 / sqrt(0.894)
+    // = 0.0085, under a target of 0.02 that red misses by 2.7x
+    std::vector<glm::dvec3> samples;
+    for (int i = 0; i < 64; ++i) samples.emplace_back(i % 2 ? 0.8 : 0.2, 1.0, 1.0);
+    const PixelSums p = rgb_sums(samples);
+    const double se_red = std::sqrt(0.09 / 63.0);
+    const glm::dvec3 e = channel_relative_errors(p, 1.0);
+    CHECK(e.x == Approx(se_red / (1e-4 + std::sqrt(0.5))));
+    CHECK(e.y == Approx(0.0).margin(1e-6));
+    CHECK(e.z == Approx(0.0).margin(1e-6));
+    CHECK(relative_error(p, 1.0) == Approx(e.x));
+    const double y_mean = 0.2126 * 0.5 + 0.7152 + 0.0722;
+    CHECK(luminance_relative_error(p, 1.0) == Approx(0.2126 * se_red / (1e-4 + std::sqrt(y_mean))));
+    CHECK(luminance_relative_error(p, 1.0) < 0.02);
+    CHECK(relative_error(p, 1.0) > 0.05);
+
+    // and the sampler: one such pixel among quiet grey ones stays live (with its neighbourhood)
+    AdaptiveState s = make_adaptive_state(8, 8, 1024, 16, adaptive_at(0.02, 64), 0.0);
+    s.next_pass = 1;  // the sums below are those of [0, 64)
+    for (PixelSums& q : s.pixels) q = grey_sums(std::vector<double>(64, 0.5));
+    s.pixels[3 * 8 + 3] = p;
+    end_pass(s);
+    CHECK(std::count(s.live.begin(), s.live.end(), 1) == 9);
+    CHECK(s.live[3 * 8 + 3] == 1);
 }
 
 TEST_CASE("adaptive: the passes are the lens cache's sample passes", "[render][adaptive]") {
@@ -400,6 +455,69 @@ TEST_CASE("adaptive: the error against a reference falls as the target tightens"
         previous_rmse = e;
         previous_spp = a.stats.mean_spp;
     }
+}
+
+// A wall lit by two lights: a large blue-green one behind the camera (area-light sampling 11 m
+// away: nearly noiseless) and a red one 2 m in front of the wall, to the side (per-sample noise
+// about half its mean). Red is noisy, green and blue quiet: the image is about (5.7, 10, 10),
+// at 64 samples red's e is 0.06 to 0.08 (10th to 90th percentile) and the luminance's, 72 %
+// quiet green, below 0.02 almost everywhere.
+std::string red_noise_scene(int spp, int seed) {
+    return fmt::format(R"({{
+        "camera": {{"type": "thinlens", "focal_length_mm": 50, "fstop": 1.4, "focus_m": 0.5,
+                    "sensor_mm": [12, 12], "position": [0, 0, 0], "look_at": [0, 0, -1]}},
+        "film": {{"width": 32, "height": 32, "spp": {}, "seed": {}}},
+        "materials": {{"wall": {{"type": "diffuse", "albedo": 0.5}}}},
+        "shapes": [{{"type": "quad", "corner": [-3, -3, -10], "edge_u": [6, 0, 0],
+                     "edge_v": [0, 6, 0], "material": "wall"}}],
+        "lights": [{{"type": "quad", "corner": [-1, -1, 1], "edge_u": [0, 2, 0],
+                     "edge_v": [2, 0, 0], "radiance": [0, 2000, 2000]}},
+                   {{"type": "quad", "corner": [1.5, -1, -8], "edge_u": [0, 2, 0],
+                     "edge_v": [2, 0, 0], "radiance": [200, 0, 0]}}]}})",
+                       spp, seed);
+}
+
+// The root mean square over the image of one channel's difference.
+double channel_rmse(const image::Image& a, const image::Image& b, int channel) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+        const double d = a.pixels[i][channel] - b.pixels[i][channel];
+        sum += d * d;
+    }
+    return std::sqrt(sum / static_cast<double>(a.pixels.size()));
+}
+
+TEST_CASE("adaptive: on a scene with noisy red, a tighter target lowers red's error",
+          "[render][adaptive]") {
+    // At 64 samples (min_spp) the luminance rule would call most pixels converged even at the
+    // tighter target (its e from the luminance variance AOV), while red's own error is above the
+    // looser one: the estimator before per-channel sums stopped both targets at 64 spp
+    const RenderResult u64 = render_text(red_noise_scene(64, 1), AdaptiveOptions{}, 2);
+    int luminance_done = 0, red_done = 0;
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 32; ++x) {
+            const double l = image::luminance(u64.image.at(x, y));
+            const double e_y = std::sqrt(u64.aovs.variance_of_mean.at(x, y)) /
+                               (1e-4 + (l >= 1.0 ? l : std::sqrt(std::max(l, 0.0))));
+            luminance_done += e_y < 0.02 ? 1 : 0;
+            red_done += u64.aovs.relative_error.at(x, y) < 0.05 ? 1 : 0;
+        }
+    CAPTURE(luminance_done, red_done);
+    CHECK(luminance_done > 1024 * 9 / 10);
+    CHECK(red_done < 1024 / 10);
+
+    const RenderResult ref = render_text(red_noise_scene(4096, 2), AdaptiveOptions{}, 2);
+    double previous_red = std::numeric_limits<double>::infinity(), previous_spp = 0.0;
+    for (const double target : {0.05, 0.02}) {
+        const RenderResult a = render_text(red_noise_scene(1024, 1), adaptive_at(target), 2);
+        const double red = channel_rmse(a.image, ref.image, 0);
+        CAPTURE(target, red, previous_red, a.stats.mean_spp, previous_spp);
+        CHECK(a.stats.mean_spp > 2.0 * previous_spp);
+        CHECK(red < 0.7 * previous_red);
+        previous_red = red;
+        previous_spp = a.stats.mean_spp;
+    }
+    CHECK(previous_spp > 256.0);
 }
 
 TEST_CASE("adaptive: --aov writes heat maps and float images beside the image",

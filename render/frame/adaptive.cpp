@@ -12,20 +12,55 @@
 
 namespace lensbake::render {
 
+namespace {
+
+// The unbiased sample variance of the mean, s^2 / n, from a sum and a sum of squares of n
+// samples; rounding can take a constant pixel's a hair below 0.
+double variance_of_mean(double sum, double sum_sq, double n) {
+    const double m = sum / n;
+    return std::max(0.0, (sum_sq - n * m * m) / (n - 1.0)) / n;
+}
+
+// One quantity's relative error: its displayed standard error over its displayed brightness
+// (the square root of it below 1). |m|: the spectral film's out-of-gamut samples can take a
+// channel's mean below 0, and its noise is then judged by the magnitude it shows in the EXR.
+double relative_error(double mean, double var_of_mean, double k) {
+    const double m = k * std::abs(mean);
+    const double brightness = m >= 1.0 ? m : std::sqrt(m);
+    return k * std::sqrt(var_of_mean) / (1e-4 + brightness);
+}
+
+}  // namespace
+
 double variance_of_mean(const PixelSums& p) {
     if (p.samples < 2) return 0.0;
+    return variance_of_mean(luminance_d(p.sum), p.sum_y2, p.samples);
+}
+
+glm::dvec3 channel_variance_of_mean(const PixelSums& p) {
+    if (p.samples < 2) return glm::dvec3(0.0);
     const double n = p.samples;
-    const double m = luminance_d(p.sum) / n;
-    // unbiased sample variance; rounding can take a constant pixel's a hair below 0
-    const double s2 = std::max(0.0, (p.sum_y2 - n * m * m) / (n - 1.0));
-    return s2 / n;
+    return {variance_of_mean(p.sum.x, p.sum_c2.x, n), variance_of_mean(p.sum.y, p.sum_c2.y, n),
+            variance_of_mean(p.sum.z, p.sum_c2.z, n)};
+}
+
+glm::dvec3 channel_relative_errors(const PixelSums& p, double exposure_scale) {
+    if (p.samples < 2) return glm::dvec3(std::numeric_limits<double>::infinity());
+    const glm::dvec3 mean = p.sum / static_cast<double>(p.samples);
+    const glm::dvec3 var = channel_variance_of_mean(p);
+    return {relative_error(mean.x, var.x, exposure_scale),
+            relative_error(mean.y, var.y, exposure_scale),
+            relative_error(mean.z, var.z, exposure_scale)};
 }
 
 double relative_error(const PixelSums& p, double exposure_scale) {
+    const glm::dvec3 e = channel_relative_errors(p, exposure_scale);
+    return std::max({e.x, e.y, e.z});
+}
+
+double luminance_relative_error(const PixelSums& p, double exposure_scale) {
     if (p.samples < 2) return std::numeric_limits<double>::infinity();
-    const double m = exposure_scale * luminance_d(p.sum) / p.samples;
-    const double brightness = m >= 1.0 ? m : std::sqrt(std::max(m, 0.0));
-    return exposure_scale * std::sqrt(variance_of_mean(p)) / (1e-4 + brightness);
+    return relative_error(luminance_d(p.sum) / p.samples, variance_of_mean(p), exposure_scale);
 }
 
 std::vector<cache::SampleRange> sampling_passes(int max_spp, bool adaptive) {

@@ -1,8 +1,8 @@
 #pragma once
 // Adaptive, variance-driven sampling (docs/adaptive-sampling.md): each pixel estimates the
-// relative standard error of its mean luminance and stops taking samples once that is below a
-// target; unconverged pixels keep their neighbourhood alive so that noise islands (a bokeh disc
-// whose first samples all missed the light) do not freeze early.
+// relative standard error of its mean in each colour channel and stops taking samples once that is
+// below a target; unconverged pixels keep their neighbourhood alive so that noise islands (a bokeh
+// disc whose first samples all missed the light) do not freeze early.
 //
 // Passes are global and are the lens cache's sample passes, [0,16), [16,64), [64,256),
 // [256,1024) ... truncated at max_spp (cache::sample_passes): every live pixel takes the
@@ -23,12 +23,20 @@
 // max_spp is the film's spp: it fixes the passes and the cache key, so a cache baked for
 // spp = N serves adaptive renders with --max-spp N.
 //
-// The estimator, for a pixel with n samples c_i (weight * radiance, RGB), y_i = luminance(c_i),
-// mean m = sum y_i / n, k = 2^exposure (the PNG's scale):
-//   s^2 = (sum y_i^2 - n m^2) / (n - 1)                 sample variance
-//   e   = k sqrt(s^2 / n) / (1e-4 + b),  b = k m if k m >= 1, else sqrt(k m)
-// i.e. the standard error of the mean relative to the displayed brightness (to its square root
-// in the dark, where the eye and sRGB are more sensitive than linear: the rule Cycles uses).
+// The estimator, for a pixel with n samples c_i (weight * radiance, RGB), k = 2^exposure (the
+// PNG's scale), per channel c of R, G, B with mean m_c = sum c_i / n:
+//   s_c^2 = (sum c_i^2 - n m_c^2) / (n - 1)             sample variance of the channel
+//   e_c   = k sqrt(s_c^2 / n) / (1e-4 + b_c),  b_c = k |m_c| if k |m_c| >= 1, else sqrt(k |m_c|)
+//   e     = max(e_R, e_G, e_B)
+// i.e. each channel's standard error of the mean relative to its own displayed brightness (to
+// its square root in the dark, where the eye and sRGB are more sensitive than linear: the rule
+// Cycles uses), and the pixel is as converged as its worst channel. Luminance alone weighs a
+// channel's noise by its share of the luminance (R 0.2126, B 0.0722): a pixel of a saturated
+// colour stopped while a channel was still far noisier, relative to its own value, than the
+// target, and on a red scene the error stopped falling however tight the target (docs/
+// adaptive-sampling.md). variance_of_mean (and SamplingAovs::variance_of_mean) stays the
+// luminance's s_y^2 / n, y = luminance(c): the noise of the pixel's luminance, with which tests
+// put error bars on luminance means; it no longer decides convergence.
 // A pixel is converged when n >= min_spp and e < target_error; it is live in the next pass
 // when some pixel within neighbourhood_radius of it is unconverged and it has fewer than
 // max_spp samples (a pixel that stopped earlier is revived and catches up from its own n).
@@ -54,8 +62,9 @@ struct AdaptiveOptions {
 
 // What a pixel has accumulated; samples are always [0, samples).
 struct PixelSums {
-    glm::dvec3 sum{0.0};  // sum of weight * radiance over the samples
-    double sum_y2 = 0.0;  // sum of luminance(weight * radiance)^2
+    glm::dvec3 sum{0.0};     // sum of weight * radiance over the samples
+    glm::dvec3 sum_c2{0.0};  // per channel, sum of (weight * radiance)^2: the estimator's
+    double sum_y2 = 0.0;     // sum of luminance(weight * radiance)^2: variance_of_mean's
     std::uint32_t samples = 0;
 };
 
@@ -64,12 +73,22 @@ inline double luminance_d(const glm::dvec3& c) {
     return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
 }
 
-// The estimate of the mean's luminance variance, s^2 / n (0 when n < 2: unknown).
+// The estimate of the mean's luminance variance, s_y^2 / n (0 when n < 2: unknown).
 double variance_of_mean(const PixelSums& p);
 
-// The relative error e above; +infinity when n < 2 (one sample says nothing about its error).
-// exposure_scale = 2^exposure_stops.
+// The same per channel, s_c^2 / n (0 when n < 2).
+glm::dvec3 channel_variance_of_mean(const PixelSums& p);
+
+// The per-channel relative errors e_c above; +infinity when n < 2.
+glm::dvec3 channel_relative_errors(const PixelSums& p, double exposure_scale);
+
+// The relative error e above, the largest e_c: what decides convergence; +infinity when n < 2
+// (one sample says nothing about its error). exposure_scale = 2^exposure_stops.
 double relative_error(const PixelSums& p, double exposure_scale);
+
+// The same rule on the luminance alone (the estimator before per-channel sums; for comparison in
+// tests and measurements, not used by the sampler).
+double luminance_relative_error(const PixelSums& p, double exposure_scale);
 
 // The sample passes for max_spp samples: adaptive, the cache's passes; uniform, one pass.
 std::vector<cache::SampleRange> sampling_passes(int max_spp, bool adaptive);
@@ -113,8 +132,10 @@ inline bool frame_done(const AdaptiveState& s) {
 // The per-pixel outputs of sampling.
 struct SamplingAovs {
     image::ScalarImage samples;           // samples taken
-    image::ScalarImage relative_error;    // the estimator e at the pixel's last sample
-    image::ScalarImage variance_of_mean;  // s^2 / n of the luminance (noise of the pixel mean)
+    image::ScalarImage relative_error;    // the estimator e (its worst channel's) at the last
+                                          // sample
+    image::ScalarImage variance_of_mean;  // s_y^2 / n of the luminance (noise of the pixel's
+                                          // luminance; not what decides convergence)
 };
 
 struct SamplingSummary {

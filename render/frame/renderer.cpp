@@ -66,6 +66,7 @@ void render_pixel(const Integrator& in, const SceneCamera& cam, const camera::Fi
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     glm::dvec3 sum = sums.sum;
+    glm::dvec3 sum_c2 = sums.sum_c2;
     double sum_y2 = sums.sum_y2;
     for (std::uint32_t begin = sums.samples; begin < sample_end; begin += kChunk) {
         const int n = static_cast<int>(std::min<std::uint32_t>(kChunk, sample_end - begin));
@@ -122,10 +123,12 @@ void render_pixel(const Integrator& in, const SceneCamera& cam, const camera::Fi
                     static_cast<double>(rays[k].weight);
             }
             sum += c;
+            sum_c2 += c * c;
             sum_y2 += luminance_d(c) * luminance_d(c);
         }
     }
     sums.sum = sum;
+    sums.sum_c2 = sum_c2;
     sums.sum_y2 = sum_y2;
     sums.samples = std::max(sums.samples, sample_end);
 }
