@@ -1,7 +1,7 @@
-// The bench (render/bench/bench.h, render/bench/plot_svg.h): equal-error interpolation against hand-worked
-// power laws, the plot's axes, and a smoke run of `render bench` on a tiny scene: its CSV has the
-// documented columns and one row per run, cached and live modes of one plan measure the same
-// error (their images are bit-identical), the SVG is well-formed with a polyline per mode, and
+// The bench (render/bench/bench.h, render/bench/plot_svg.h): equal-error interpolation against
+// hand-worked power laws, the plot's axes, and a smoke run of `render bench` on a tiny scene: its
+// CSV has the documented columns and one row per run, cached and live modes of one plan measure the
+// same error (their images are bit-identical), the SVG is well-formed with a polyline per mode, and
 // the reference is reused while its inputs are unchanged.
 #include <unistd.h>
 
@@ -20,6 +20,7 @@
 #include <catch2/catch.hpp>
 
 #include "render/bench/bench.h"
+#include "render/bench/end_to_end.h"
 #include "render/bench/plot_svg.h"
 
 using namespace lensbake;
@@ -212,6 +213,7 @@ TEST_CASE("bench: a tiny run writes the CSV and a valid SVG and reuses its refer
                                            "--min-spp",       "16",
                                            "--reference-spp", "128",
                                            "--repeats",       "2",
+                                           "--regimes",       "curve",
                                            "--out",           out.string()};
     std::vector<char*> argv;
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -316,4 +318,43 @@ TEST_CASE("bench: a tiny run writes the CSV and a valid SVG and reuses its refer
     REQUIRE(fresh);
     CHECK_FALSE(fresh->references[0].reused);
     CHECK(fresh->references[0].path != reused->references[0].path);
+}
+
+TEST_CASE("bench: end to end, each render a process of its own, timed and compared with its twin",
+          "[render][bench]") {
+    const TempDir dir;
+    EndToEndSettings s;
+    s.scenes = {{"fig12", std::string(LENSBAKE_SOURCE_DIR) + "/scenes/fig12-spheres.json", {}}};
+    s.regimes = {{"tiny", 24, 24, 4}};
+    s.repeats = 1;
+    s.out_dir = dir.path.string();
+    auto report = run_end_to_end(s);
+    REQUIRE(report);
+    // two bakes and six renders, each with its times and its summary line's fields
+    REQUIRE(report->rows.size() == 2 + 6);
+    std::map<std::string, const EndToEndRow*> by;
+    for (const EndToEndRow& r : report->rows) {
+        CAPTURE(r.config);
+        REQUIRE(r.failure.empty());
+        REQUIRE(r.runs.size() == 1);
+        CHECK(r.median.status == 0);
+        CHECK(r.median.wall_s > 0.0);
+        CHECK(r.median.cpu_s > 0.0);
+        CHECK(r.median.rss_mb > 1.0);
+        by[r.config] = &r;
+        if (r.config.starts_with("bake")) {
+            CHECK(r.file_mb > 0.0);
+        } else {
+            CHECK(r.median.tracing_s >= 0.0);
+            CHECK(r.median.camera_s >= 0.0);
+        }
+    }
+    CHECK(by.at("cached-pixel")->median.cache.starts_with("pixel "));
+    CHECK(by.at("cached-radial")->median.cache.starts_with("radial "));
+    CHECK(by.at("live-pixel")->median.cache == "off (live)");
+    const std::string csv = slurp(report->csv_path);
+    CHECK(csv.starts_with("scene,regime,config,width,height,spp,repeats,wall_s,cpu_s,"));
+    CHECK(std::count(csv.begin(), csv.end(), '\n') == 1 + 8);
+    CHECK(report->summary_markdown.find("| fig12 | cached-pixel |") != std::string::npos);
+    CHECK(report->summary_markdown.find("### tiny: 24 x 24, 4 spp") != std::string::npos);
 }

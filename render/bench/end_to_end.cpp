@@ -199,7 +199,8 @@ tl::expected<EndToEndReport, std::string> run_end_to_end(const EndToEndSettings&
             (caches / fmt::format("{}-{}-{}.lbc", scene_name, regime, layout)).string();
         std::vector<std::string> argv = {bake, "cache"};
         argv.insert(argv.end(), camera.begin(), camera.end());
-        argv.insert(argv.end(), {"--layout", layout, "--out", file});
+        argv.insert(argv.end(),
+                    {"--layout", layout, "--out", file, "--cache-dir", caches.string()});
         EndToEndRow row = make_row(scene_name, regime, "bake-" + layout, w, h, spp);
         auto t = run_timed(argv, {}, log);
         if (!t) return tl::unexpected(t.error());
