@@ -113,8 +113,15 @@ tl::expected<ProcessTimes, std::string> run_timed(const std::vector<std::string>
     std::vector<char*> args;
     for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
+    // this environment, less the variables `env` sets (getenv would find the first of two)
+    const auto key_of = [](const std::string& e) { return e.substr(0, e.find('=') + 1); };
     std::vector<std::string> env_text;
-    for (char** e = environ; *e; ++e) env_text.emplace_back(*e);
+    for (char** e = environ; *e; ++e) {
+        const std::string var(*e);
+        if (std::none_of(env.begin(), env.end(),
+                         [&](const std::string& set) { return key_of(set) == key_of(var); }))
+            env_text.push_back(var);
+    }
     for (const std::string& e : env) env_text.push_back(e);
     std::vector<char*> envp;
     for (const std::string& e : env_text) envp.push_back(const_cast<char*>(e.c_str()));
