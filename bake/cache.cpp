@@ -261,7 +261,7 @@ void add_cache_command(CLI::App& app, int& exit_code) {
                     "Output file (default <cache folder>/<lens>-<layout>-<key>.lbc)");
     cmd->add_option("--cache-dir", args->cache_dir,
                     "Cache folder (default: LENSBAKE_CACHE_DIR, else caches/)");
-    cmd->add_option("--level", args->level, "zstd level (default 3)")->check(CLI::Range(1, 19));
+    cmd->add_option("--level", args->level, "zstd level (default 1)")->check(CLI::Range(1, 19));
     cmd->add_flag("--no-shuffle", args->no_shuffle, "Do not byte-shuffle records before zstd");
     cmd->add_flag("--if-missing", args->if_missing,
                   "Bake only if the output is not already a valid cache for this camera");

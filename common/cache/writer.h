@@ -20,9 +20,10 @@
 
 namespace lensbake::cache {
 
-// zstd level 3: on double Gauss caches levels 1 / 3 / 9 give about the same size (docs/
-// BENCHMARKS.md, "Lens cache"), 9 at several times the time.
-inline constexpr int kDefaultZstdLevel = 3;
+// zstd level 1: with one frame per pixel (format 3) it bakes the 1080p 16-spp fig12 cache in
+// 7.65 s against level 3's 9.04 s, 0.35 % larger (docs/BENCHMARKS.md, "Reading pixel by
+// pixel"); levels 1 / 3 / 9 gave about the same size in format 2 too ("Lens cache").
+inline constexpr int kDefaultZstdLevel = 1;
 
 struct BakeOptions {
     int zstd_level = kDefaultZstdLevel;
