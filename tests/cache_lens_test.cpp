@@ -33,6 +33,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using testing::read_bytes;
+using testing::write_bytes;
+
 std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
@@ -104,17 +107,6 @@ int count_differences(Cached&& cached, Live&& live) {
         }
     });
     return differ.load();
-}
-
-std::vector<std::uint8_t> read_bytes(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& bytes) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
 }
 
 }  // namespace

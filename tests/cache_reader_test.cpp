@@ -33,6 +33,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using testing::read_bytes;
+using testing::write_bytes;
+
 std::string lens_path(const char* name) {
     return std::string(LENSBAKE_SOURCE_DIR) + "/lenses/" + name;
 }
@@ -53,17 +56,6 @@ camera::LensSetup small_setup(double focus_m = 2.0, const char* lens = "double-g
 const camera::LiveLens& live_lens() {
     static const camera::LiveLens lens = *camera::make_live_lens(small_setup());
     return lens;
-}
-
-std::vector<std::uint8_t> read_bytes(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& bytes) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
 }
 
 // A good small pixel cache (48 x 32 px, 20 spp: 6 tiles x 2 passes = 12 chunks), baked once.

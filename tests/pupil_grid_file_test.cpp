@@ -20,6 +20,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using testing::read_bytes;
+using testing::write_bytes;
+
 fs::path temp_dir() {
     return testing::temp_dir_named("pupil-grid-file");
 }
@@ -77,17 +80,6 @@ void require_same_rays(const camera::LiveLens& a, const camera::LiveLens& b) {
             camera::live_lens_rays(b, 5, x, y, 0, n, rb);
             REQUIRE(std::memcmp(ra, rb, sizeof ra) == 0);
         }
-}
-
-std::vector<std::uint8_t> read_bytes(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& bytes) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
 }
 
 }  // namespace

@@ -35,6 +35,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using testing::read_bytes;
+using testing::write_bytes;
+
 fs::path temp_dir() {
     return testing::temp_dir_named("render-cache");
 }
@@ -142,17 +145,6 @@ double total(const image::Image& im) {
     double sum = 0.0;
     for (const glm::vec3& p : im.pixels) sum += p.r + p.g + p.b;
     return sum;
-}
-
-std::vector<std::uint8_t> read_bytes(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& bytes) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);  // in place: the same inode
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
 }
 
 std::string joined(const std::vector<std::string>& notes) {
