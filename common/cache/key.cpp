@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <xxhash.h>
 
+#include "common/cache/bytes.h"
 #include "common/cache/format.h"
 #include "common/config/input_file.h"
 #include "common/config/printable.h"
@@ -18,16 +19,6 @@
 namespace lensbake::cache {
 
 namespace {
-
-void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-    for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-void put_u64(std::vector<std::uint8_t>& out, std::uint64_t v) {
-    for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-void put_f64(std::vector<std::uint8_t>& out, double v) {
-    put_u64(out, std::bit_cast<std::uint64_t>(v));
-}
 
 std::string hex(std::uint64_t v) {
     return fmt::format("{:016x}", v);
@@ -133,7 +124,9 @@ std::string cache_file_name(const CacheKey& key) {
                        camera::to_string(key.layout), hex(cache_key_hash(key)));
 }
 
-std::string default_cache_dir() { return config::cache_folder(); }
+std::string default_cache_dir() {
+    return config::cache_folder();
+}
 
 camera::RadialPlan radial_plan_of(const CacheKey& key) {
     return {key.radial_bin_width_mm, key.radial_bin_count, key.radial_bundle_size};

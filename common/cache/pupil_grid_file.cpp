@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 #include <xxhash.h>
 
+#include "common/cache/bytes.h"
 #include "common/cache/format.h"
 #include "common/cache/key.h"
 #include "common/cache/writer.h"
@@ -26,16 +27,6 @@ namespace {
 
 constexpr char kMagic[8] = {'L', 'B', 'G', 'R', 'I', 'D', 'S', '\0'};
 constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 28;
-
-void put_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
-    for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-void put_u64(std::vector<std::uint8_t>& out, std::uint64_t v) {
-    for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-void put_f64(std::vector<std::uint8_t>& out, double v) {
-    put_u64(out, std::bit_cast<std::uint64_t>(v));
-}
 
 // Reads little-endian fields from a span; `ok` turns false (and stays) past its end.
 struct Reader {
