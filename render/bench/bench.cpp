@@ -189,6 +189,8 @@ double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+}  // namespace
+
 double median(std::vector<double> v) {
     if (v.empty()) return 0.0;
     std::sort(v.begin(), v.end());
@@ -220,6 +222,8 @@ tl::expected<void, std::string> write_file(const fs::path& path, const std::stri
     return {};
 }
 
+namespace {
+
 std::uint64_t hash_bytes(std::string_view bytes) {
     return XXH3_64bits(bytes.data(), bytes.size());
 }
@@ -238,27 +242,32 @@ tl::expected<std::uint64_t, std::string> build_id() {
 
 // ===== the modes: each a camera and render options ==============================================
 
-camera::CameraConfig with_type(const camera::CameraConfig& c, camera::CameraType type) {
-    camera::CameraConfig out = c;
-    out.type = type;
-    if (type != camera::CameraType::realistic) out.aperture = {};  // the lens's stop shape
-    return out;
+// The scene's camera as `render --camera TYPE` makes it (camera_overrides.h: a pinhole or a
+// thin lens drops the lens's stop shape; its note is not printed here).
+tl::expected<SceneCamera, std::string> camera_of_type(const Scene& s, camera::CameraType type,
+                                                      const LensSourceOptions& options = {}) {
+    camera::CameraConfig c = s.camera;
+    camera::FilmConfig film = s.film;
+    camera::CameraOverrides o;
+    o.type = type;
+    if (auto notes = camera::apply_overrides(c, film, o, {}, s.file); !notes)
+        return tl::unexpected(notes.error());
+    return make_scene_camera(c, film, s.file, options);
 }
 
 tl::expected<SceneCamera, std::string> pinhole_camera(const Scene& s) {
-    return make_scene_camera(with_type(s.camera, camera::CameraType::pinhole), s.film, s.file);
+    return camera_of_type(s, camera::CameraType::pinhole);
 }
 
 tl::expected<SceneCamera, std::string> thin_lens_camera(const Scene& s) {
-    return make_scene_camera(with_type(s.camera, camera::CameraType::thin_lens), s.film, s.file);
+    return camera_of_type(s, camera::CameraType::thin_lens);
 }
 
 tl::expected<SceneCamera, std::string> live_camera(const Scene& s, camera::SamplePlan plan) {
     LensSourceOptions options;
     options.cache = "off";
     options.plan = plan;
-    return make_scene_camera(with_type(s.camera, camera::CameraType::realistic), s.film, s.file,
-                             options);
+    return camera_of_type(s, camera::CameraType::realistic, options);
 }
 
 tl::expected<SceneCamera, std::string> cached_camera(const Scene& s, camera::SamplePlan plan,
@@ -266,8 +275,7 @@ tl::expected<SceneCamera, std::string> cached_camera(const Scene& s, camera::Sam
     LensSourceOptions options;
     options.cache = cache_file;
     options.plan = plan;
-    auto cam = make_scene_camera(with_type(s.camera, camera::CameraType::realistic), s.film, s.file,
-                                 options);
+    auto cam = camera_of_type(s, camera::CameraType::realistic, options);
     if (!cam) return cam;
     const auto* source = std::get_if<LensSource>(&cam->model);
     if (source == nullptr || source->source != LensRaySource::cached) {

@@ -71,6 +71,7 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <span>
@@ -245,5 +246,12 @@ tl::expected<BenchReport, std::string> run_benchmark(const BenchSettings& settin
 
 // The `render bench` command line (argv[0] is "bench"); prints progress and the summary.
 int run_bench(int argc, char** argv);
+
+// Helpers the bench's parts share (bench.cpp, end_to_end.cpp).
+double median(std::vector<double> values);  // 0 for none; the mean of the middle two when even
+tl::expected<std::string, std::string> read_file(const std::string& path);
+// Written to path.tmp, then renamed over `path`: never half a file.
+tl::expected<void, std::string> write_file(const std::filesystem::path& path,
+                                           const std::string& text);
 
 }  // namespace lensbake::render

@@ -12,15 +12,14 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <regex>
-#include <sstream>
 
 #include <fmt/format.h>
 
 #include "common/config/json_fields.h"
 #include "common/config/search_path.h"
+#include "render/bench/bench.h"
 
 extern char** environ;
 
@@ -29,13 +28,6 @@ namespace lensbake::render {
 namespace fs = std::filesystem;
 
 namespace {
-
-double median(std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 ProcessTimes median_of(const std::vector<ProcessTimes>& runs) {
     ProcessTimes m;
@@ -53,11 +45,9 @@ ProcessTimes median_of(const std::vector<ProcessTimes>& runs) {
     return m;
 }
 
+// A process's log (stdout and stderr); "" when it cannot be read.
 std::string read_text(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
+    return read_file(path).value_or(std::string());
 }
 
 // The render summary line's camera and tracing times and cache field.
@@ -309,11 +299,7 @@ tl::expected<EndToEndReport, std::string> run_end_to_end(const EndToEndSettings&
                         m.wall_s, m.cpu_s, m.camera_s, m.tracing_s, m.rss_mb, r.file_mb, m.cache);
     }
     report.csv_path = (dir / "end-to-end.csv").string();
-    {
-        std::ofstream out(report.csv_path);
-        out << csv;
-        if (!out) return tl::unexpected(fmt::format("{}: cannot write", report.csv_path));
-    }
+    if (auto w = write_file(report.csv_path, csv); !w) return tl::unexpected(w.error());
 
     // --- summary
     // ------------------------------------------------------------------------------------
@@ -396,9 +382,7 @@ tl::expected<EndToEndReport, std::string> run_end_to_end(const EndToEndSettings&
     }
     report.summary_markdown = md;
     report.summary_path = (dir / "summary.md").string();
-    std::ofstream out(report.summary_path);
-    out << md;
-    if (!out) return tl::unexpected(fmt::format("{}: cannot write", report.summary_path));
+    if (auto w = write_file(report.summary_path, md); !w) return tl::unexpected(w.error());
     return report;
 }
 
