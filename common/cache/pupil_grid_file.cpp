@@ -6,7 +6,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -19,6 +18,7 @@
 #include "common/cache/key.h"
 #include "common/cache/writer.h"
 #include "common/color/wavelength_sampling.h"
+#include "common/config/input_file.h"
 #include "common/optics/trace.h"
 
 namespace lensbake::cache {
@@ -262,27 +262,20 @@ tl::expected<PupilGridSetup, std::string> add_pupil_grids_remembered(camera::Liv
             result.problem = k.error();
         }
     }
-    if (!result.path.empty()) {
-        std::ifstream file(result.path, std::ios::binary);
-        if (file) {
-            std::vector<std::uint8_t> bytes;
-            file.seekg(0, std::ios::end);
-            const std::streamoff size = file.tellg();
-            file.seekg(0);
-            if (size > 0 && static_cast<std::uint64_t>(size) <= kMaxFileBytes) {
-                bytes.resize(static_cast<std::size_t>(size));
-                file.read(reinterpret_cast<char*>(bytes.data()), size);
+    if (!result.path.empty() && fs::exists(result.path, ec)) {
+        // a regular file of at most kMaxFileBytes (a FIFO there would block the read)
+        const auto text = config::read_input_file(result.path, kMaxFileBytes, "pupil grid file");
+        if (text) {
+            const auto* data = reinterpret_cast<const std::uint8_t*>(text->data());
+            auto decoded =
+                decode_pupil_grids(std::span<const std::uint8_t>(data, text->size()), key, lens);
+            if (decoded) {
+                result.from_file = true;
+                return result;
             }
-            if (file && !bytes.empty()) {
-                auto decoded = decode_pupil_grids(bytes, key, lens);
-                if (decoded) {
-                    result.from_file = true;
-                    return result;
-                }
-                result.problem = fmt::format("{}: {}", result.path, decoded.error());
-            } else {
-                result.problem = fmt::format("{}: cannot read", result.path);
-            }
+            result.problem = fmt::format("{}: {}", result.path, decoded.error());
+        } else {
+            result.problem = text.error();
         }
     }
     if (auto grids = camera::add_pupil_grids(lens); !grids) return tl::unexpected(grids.error());
