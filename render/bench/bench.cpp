@@ -20,6 +20,7 @@
 #include <xxhash.h>  // libxxhash: lensbake_common links it
 
 #include "common/cache/key.h"
+#include "common/cache/pupil_grid_file.h"
 #include "common/cache/writer.h"
 #include "common/camera/camera_config.h"
 #include "common/camera/camera_overrides.h"
@@ -207,19 +208,9 @@ tl::expected<std::string, std::string> read_file(const std::string& path) {
 }
 
 tl::expected<void, std::string> write_file(const fs::path& path, const std::string& text) {
-    const fs::path tmp = path.string() + ".tmp";
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        if (!out) return tl::unexpected(fmt::format("{}: cannot create", tmp.string()));
-        out << text;
-        out.close();
-        if (!out) return tl::unexpected(fmt::format("{}: write error", tmp.string()));
-    }
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec)
-        return tl::unexpected(fmt::format("{}: cannot rename: {}", path.string(), ec.message()));
-    return {};
+    return cache::write_file_atomically(
+        path.string(), std::span<const std::uint8_t>(
+                           reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
 }
 
 namespace {

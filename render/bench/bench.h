@@ -250,7 +250,8 @@ int run_bench(int argc, char** argv);
 // Helpers the bench's parts share (bench.cpp, end_to_end.cpp).
 double median(std::vector<double> values);  // 0 for none; the mean of the middle two when even
 tl::expected<std::string, std::string> read_file(const std::string& path);
-// Written to path.tmp, then renamed over `path`: never half a file.
+// Written to a temporary file beside it, then renamed over `path`: never half a file
+// (cache::write_file_atomically).
 tl::expected<void, std::string> write_file(const std::filesystem::path& path,
                                            const std::string& text);
 
