@@ -10,10 +10,10 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
-#include <regex>
 
 #include <fmt/format.h>
 
@@ -52,15 +52,24 @@ std::string read_text(const std::string& path) {
 
 // The render summary line's camera and tracing times and cache field.
 void parse_summary(const std::string& out, ProcessTimes& t) {
-    static const std::regex times(
-        R"(\(camera ([0-9.]+) s, scene [0-9.]+ s, tracing ([0-9.]+) s\))");
-    static const std::regex cache(R"(\| cache: ([^|]*) \|)");
-    std::smatch m;
-    if (std::regex_search(out, m, times)) {
-        t.camera_s = std::stod(m[1]);
-        t.tracing_s = std::stod(m[2]);
+    // "... (camera 0.05 s, scene 0.00 s, tracing 1.23 s) ..." and "... | cache: FIELD | ..."
+    const auto number_after = [&](const char* label, std::size_t from) {
+        const std::size_t at = out.find(label, from);
+        if (at == std::string::npos) return -1.0;
+        char* end = nullptr;
+        const double v = std::strtod(out.c_str() + at + std::strlen(label), &end);
+        return end != out.c_str() + at + std::strlen(label) ? v : -1.0;
+    };
+    if (const std::size_t at = out.find("(camera "); at != std::string::npos) {
+        t.camera_s = number_after("(camera ", at);
+        t.tracing_s = number_after(", tracing ", at);
     }
-    if (std::regex_search(out, m, cache)) t.cache = m[1];
+    const std::string label = "| cache: ";
+    if (const std::size_t at = out.find(label); at != std::string::npos) {
+        const std::size_t begin = at + label.size();
+        const std::size_t end = out.find(" |", begin);
+        if (end != std::string::npos) t.cache = out.substr(begin, end - begin);
+    }
 }
 
 EndToEndRow make_row(std::string scene, std::string regime, std::string config, int width,
