@@ -175,6 +175,15 @@ void check_scene(const Scene& s) {
             if (!(m.roughness > 0.0f && m.roughness <= 1.0f))
                 broken("roughness outside (0, 1]", "Material::roughness");
         }
+        in_range(m.roughness, 0.0, 1.0, "Material::roughness");
+        if (m.kind == MaterialKind::dielectric && !(m.ior > 1.0f && m.ior <= 4.0f))
+            broken("dielectric index outside (1, 4]", "Material::ior");
+        if (m.kind == MaterialKind::conductor && !m.conductor_schlick) {
+            color(m.eta, 20.0f, "material.eta");
+            color(m.k, 20.0f, "material.k");
+            if (!(m.eta.x > 0.0f && m.eta.y > 0.0f && m.eta.z > 0.0f))
+                broken("conductor eta not positive", "Material::eta");
+        }
     }
 
     for (const Shape& shape : s.shapes) {

@@ -137,6 +137,16 @@ int run(int argc, char** argv) {
     app.add_option("-o,--out", out_path,
                    "output image: .exr, .pfm or .png (default out/<scene>.png)");
     camera::add_film_options(app, film_overrides, camera::kOptionsFilm | camera::kOptionExposure);
+    std::string integrator_name;
+    std::optional<int> max_depth;
+    app.add_option("--integrator", integrator_name,
+                   "light transport: whitted (the paper's) or path (path tracing); default: the "
+                   "scene's render.integrator, else whitted")
+        ->check(CLI::IsMember(config::names(render::kIntegratorKindNames)));
+    app.add_option("--max-depth", max_depth,
+                   "whitted: specular bounces per camera ray; path: scattering events per path "
+                   "(default: the scene's render.max_depth, else 5)")
+        ->check(CLI::Range(0, 64));
     app.add_option("--threads", threads, "threads (default: every core)")
         ->check(CLI::Range(1, 4096));
     camera::add_camera_options(app, camera_overrides,
@@ -202,6 +212,9 @@ int run(int argc, char** argv) {
     auto notes = camera::apply_overrides(cam, film, camera_overrides, film_overrides, scene.file);
     if (!notes) return fail(notes.error());
     for (const std::string& note : *notes) fmt::print(stderr, "render: {}\n", note);
+    if (!integrator_name.empty())
+        scene.render.integrator = *config::from_name(render::kIntegratorKindNames, integrator_name);
+    if (max_depth) scene.render.max_depth = *max_depth;
     if (!scene_has_light(scene))
         fmt::print(stderr,
                    "render: warning: {} has no lights and nothing emissive: the image will "
@@ -309,12 +322,14 @@ int run(int argc, char** argv) {
                                100.0 * s.converged_fraction)
                  : fmt::format("{} spp", film.spp);
     fmt::print(
-        "render: {} {}x{} {} | {} ({}) | cache: {} | threads {} | {:.2f} s "
+        "render: {} {}x{} {} | {} depth {} | {} ({}) | cache: {} | threads {} | {:.2f} s "
         "(camera {:.2f} s, scene {:.2f} s, tracing {:.2f} s) | {} camera rays, {} rays, "
         "{:.2f} M rays/s | lens blocked {}\n",
-        scene.name, film.width, film.height, spp_text, camera->mode, camera->description,
-        render::cache_summary(*camera), s.threads, wall, camera_seconds, s.build_seconds,
-        s.render_seconds, millions(s.camera_rays), millions(s.rays),
+        scene.name, film.width, film.height, spp_text,
+        config::name_of(render::kIntegratorKindNames, scene.render.integrator),
+        scene.render.max_depth, camera->mode, camera->description, render::cache_summary(*camera),
+        s.threads, wall, camera_seconds, s.build_seconds, s.render_seconds, millions(s.camera_rays),
+        millions(s.rays),
         s.render_seconds > 0.0 ? static_cast<double>(s.rays) / s.render_seconds * 1e-6 : 0.0,
         blocked);
     return 0;

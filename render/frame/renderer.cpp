@@ -109,7 +109,9 @@ void render_pixel(const Integrator& in, const SceneCamera& cam, const camera::Fi
                              packet.hit.instID[0][k], packet.hit.u[k],      packet.hit.v[k]};
             const SampleStream samples(
                 sampling::SampleKey{film.seed, pixel, begin + static_cast<std::uint32_t>(k)});
-            const glm::vec3 l = radiance<kMedia>(in, o, d, hit, samples, counters.rays);
+            const glm::vec3 l = in.path
+                                    ? path_radiance<kMedia>(in, o, d, hit, samples, counters.rays)
+                                    : radiance<kMedia>(in, o, d, hit, samples, counters.rays);
             glm::dvec3 c = glm::dvec3(l) * static_cast<double>(rays[k].weight);
             if constexpr (kSpectral) {  // L's spectrum at the sample's bin, seen by the film
                 const sampling::SampleKey key{film.seed, pixel,

@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "render/integrator/bsdf.h"
 #include "render/integrator/light_sampling.h"
 #include "render/volume/volume_integrator.h"
 
@@ -16,18 +17,6 @@ namespace {
 
 constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
-
-// Is the segment from a (offset) surface origin to a point on a light blocked? The ray stops a
-// light-side offset short of the target, so that the light's own surface never counts as an
-// occluder however far the scene lies from the origin.
-inline bool segment_occluded(const Integrator& in, const glm::vec3& origin,
-                             const glm::vec3& target) {
-    const glm::vec3 d = target - origin;
-    const float length = std::sqrt(glm::dot(d, d));
-    const float t_far = length - ray_offset(target);
-    if (!(t_far > 0.0f)) return false;
-    return occluded(in, origin, d / length, t_far);
-}
 
 // Irradiance-like sum over the lights at p: sum of L cos / pdf per light (one sample each), so
 // that reflected radiance = albedo / pi * sum. n_s, n_g: shading and geometric normals on the
@@ -140,36 +129,6 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
     return sum;
 }
 
-// Smith's masking term for GGX: G1 = 2 / (1 + sqrt(1 + alpha^2 tan^2 theta)).
-inline float smith_g1(float cos_theta, float alpha) {
-    const float cos2 = cos_theta * cos_theta;
-    const float tan2 = std::max(0.0f, 1.0f - cos2) / cos2;
-    return 2.0f / (1.0f + std::sqrt(1.0f + alpha * alpha * tan2));
-}
-
-// A GGX reflection direction by sampling visible normals (Heitz 2018, "Sampling the GGX
-// distribution of visible normals"), in the local frame where the normal is +z. The estimator
-// f cos / pdf is F G1(wi) (F = the tint, applied by the caller); 0 when wi leaves below.
-inline float sample_ggx(const glm::vec3& wo, float alpha, float u1, float u2, glm::vec3& wi) {
-    const glm::vec3 vh = glm::normalize(glm::vec3(alpha * wo.x, alpha * wo.y, wo.z));
-    const float len2 = vh.x * vh.x + vh.y * vh.y;
-    const glm::vec3 t1 =
-        len2 > 0.0f ? glm::vec3(-vh.y, vh.x, 0.0f) / std::sqrt(len2) : glm::vec3(1.0f, 0.0f, 0.0f);
-    const glm::vec3 t2 = glm::cross(vh, t1);
-    const float r = std::sqrt(u1);
-    const float phi = 2.0f * kPi * u2;
-    const float p1 = r * std::cos(phi);
-    const float s = 0.5f * (1.0f + vh.z);
-    const float p2 = (1.0f - s) * std::sqrt(std::max(0.0f, 1.0f - p1 * p1)) + s * r * std::sin(phi);
-    const glm::vec3 nh =
-        p1 * t1 + p2 * t2 + std::sqrt(std::max(0.0f, 1.0f - p1 * p1 - p2 * p2)) * vh;
-    const glm::vec3 m =
-        glm::normalize(glm::vec3(alpha * nh.x, alpha * nh.y, std::max(1e-6f, nh.z)));
-    wi = 2.0f * glm::dot(wo, m) * m - wo;
-    if (wi.z <= 0.0f) return 0.0f;
-    return smith_g1(wi.z, alpha);
-}
-
 }  // namespace
 
 Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
@@ -177,6 +136,7 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
     in.geometry = &geometry;
     in.materials = scene.materials;
     in.max_depth = scene.render.max_depth;
+    in.path = scene.render.integrator == IntegratorKind::path;
     for (const Light& light : scene.lights) {
         LightData l;
         if (const auto* p = std::get_if<PointLight>(&light)) {
@@ -204,7 +164,7 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
         }
         in.lights.push_back(l);
     }
-    in.stride = 2 + 2 * static_cast<std::uint32_t>(in.lights.size());
+    in.stride = (in.path ? 4 : 2) + 2 * static_cast<std::uint32_t>(in.lights.size());
     return in;
 }
 
@@ -255,7 +215,8 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
             return result;
         }
         // two-sided surfaces: shade the side the ray arrives on
-        if (glm::dot(s.n_geometric, d) > 0.0f) {
+        const bool entering = !(glm::dot(s.n_geometric, d) > 0.0f);
+        if (!entering) {
             s.n_geometric = -s.n_geometric;
             s.n_shading = -s.n_shading;
         }
@@ -264,14 +225,34 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
             sampling::dim::first_integrator + static_cast<std::uint32_t>(bounce) * in.stride;
         if (m.kind == MaterialKind::emissive) {
             result += throughput * m.radiance;
-            return result;
+            if (m.albedo == glm::vec3(0.0f)) return result;
+        }
+        if (m.kind == MaterialKind::dielectric || m.kind == MaterialKind::conductor) {
+            if (bounce >= in.max_depth) return result;
+            glm::vec3 n = s.n_shading;
+            if (glm::dot(n, -d) <= 0.0f) n = s.n_geometric;
+            // glass: the choice between reflection and refraction takes the reflection sample's
+            // first number (the direction needs none)
+            const bool glass = m.kind == MaterialKind::dielectric;
+            const bsdf::Sample bs = bsdf::sample(
+                m, n, s.n_geometric, -d, entering, glass ? 0.0f : samples.uniform(dim),
+                glass ? 0.0f : samples.uniform(dim + 1), glass ? samples.uniform(dim) : 0.0f);
+            throughput *= bs.weight;
+            if (throughput == glm::vec3(0.0f)) return result;
+            o = s.p + (bs.transmitted ? -s.n_geometric : s.n_geometric) * ray_offset(s.p);
+            d = glm::normalize(bs.wi);
+            ++rays;
+            hit = intersect(in, o, d);
+            continue;
         }
         if (m.albedo != glm::vec3(0.0f))
             result += throughput * m.albedo *
                       (direct_light<kMedia>(in, s.p, s.n_shading, s.n_geometric, samples, dim,
                                             bounce, rays) /
                        kPi);
-        if (m.kind == MaterialKind::diffuse || bounce >= in.max_depth) return result;
+        if (m.kind == MaterialKind::diffuse || m.kind == MaterialKind::emissive ||
+            bounce >= in.max_depth)
+            return result;
 
         // specular reflection: one ray, about the shading normal
         glm::vec3 wi;
@@ -285,10 +266,10 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
             glm::vec3 t, b;
             basis(n, t, b);
             const glm::vec3 wo_local(glm::dot(wo, t), glm::dot(wo, b), glm::dot(wo, n));
-            glm::vec3 wi_local;
+            glm::vec3 wi_local, m_local;
             const float alpha = m.roughness * m.roughness;
-            const float weight = sample_ggx(wo_local, alpha, samples.uniform(dim),
-                                            samples.uniform(dim + 1), wi_local);
+            const float weight = bsdf::sample_ggx(wo_local, alpha, samples.uniform(dim),
+                                                  samples.uniform(dim + 1), wi_local, m_local);
             if (weight == 0.0f) return result;
             wi = wi_local.x * t + wi_local.y * b + wi_local.z * n;
             throughput *= m.tint * weight;

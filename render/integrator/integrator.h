@@ -1,5 +1,7 @@
 #pragma once
-// Recursive (Whitted-style) ray tracing, as in Andrews & Lubitz 2019:
+// Two integrators (the scene's render.integrator, docs/scene-format.md):
+//
+// `whitted`, radiance(): recursive (Whitted-style) ray tracing, as in Andrews & Lubitz 2019:
 //  - emitters (quad and sphere lights, emissive materials, the environment) are seen directly
 //    and in reflections; point lights are not visible;
 //  - at a diffuse surface (and under the albedo of mirror and glossy materials) direct light
@@ -8,7 +10,18 @@
 //    diffuse surfaces do not recurse;
 //  - mirror (tinted) and glossy reflection (GGX, visible-normal sampling; the weight tint *
 //    G1(wi) never exceeds tint, so energy is never created) recurse, up to max_depth
-//    reflection rays per camera ray.
+//    reflection rays per camera ray; smooth glass (dielectric) and metals (conductor) recurse the
+//    same way, glass with one ray, reflected or refracted with the Fresnel probability.
+//
+// `path`, path_radiance() (path.cpp): unidirectional path tracing. At every vertex whose BSDF
+// has a part that is not a delta (render/integrator/bsdf.h), one light sample per light (next-
+// event estimation), and one BSDF sample that continues the path; where the BSDF sample hits a
+// light that the light samples could also have chosen, the two are weighted by the power
+// heuristic (multiple importance sampling). Emissive materials are not sampled as lights: what
+// they emit is found by the BSDF samples alone, with weight 1. Russian roulette from the second
+// vertex on (survival probability: the throughput's largest channel, when below 1); at most
+// max_depth scattering vertices.
+//
 // Nothing allocates per sample; the random numbers are SampleStream's (sample_stream.h).
 //
 // Participating media (render/volume/volume_integrator.h) live in radiance<true>; the renderer
@@ -23,6 +36,7 @@
 #include <vector>
 
 #include <embree3/rtcore.h>
+#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
 #include "render/frame/sample_stream.h"
@@ -52,7 +66,8 @@ struct Integrator {
     std::vector<LightData> lights;  // Scene::lights order (light index = hit's light)
     glm::vec3 environment{0.0f};    // radiance of rays that leave the scene
     int max_depth = 5;
-    std::uint32_t stride = 2;  // random dimensions per bounce
+    std::uint32_t stride = 2;  // random dimensions per bounce (sample_stream.h)
+    bool path = false;         // path_radiance, not radiance
     // Last, so that the fields above keep their offsets: radiance<false> is then the code of a
     // renderer without volumes, instruction for instruction (docs/BENCHMARKS.md, "Volumes").
     const Media* media = nullptr;  // the scene's volumes; null: none (use radiance<false>)
@@ -114,6 +129,18 @@ inline bool occluded(const Integrator& in, const glm::vec3& o, const glm::vec3& 
     return ray.tfar == -std::numeric_limits<float>::infinity();  // Embree's mark of a hit
 }
 
+// Is the segment from a (offset) surface origin to a point on a light blocked? The ray stops a
+// light-side offset short of the target, so that the light's own surface never counts as an
+// occluder however far the scene lies from the origin.
+inline bool segment_occluded(const Integrator& in, const glm::vec3& origin,
+                             const glm::vec3& target) {
+    const glm::vec3 d = target - origin;
+    const float length = std::sqrt(glm::dot(d, d));
+    const float t_far = length - ray_offset(target);
+    if (!(t_far > 0.0f)) return false;
+    return occluded(in, origin, d / length, t_far);
+}
+
 // Closest hit of o + t d, t > 0 (one Embree ray).
 RayHit intersect(const Integrator& integrator, const glm::vec3& o, const glm::vec3& d);
 
@@ -128,5 +155,15 @@ extern template glm::vec3 radiance<false>(const Integrator&, glm::vec3, glm::vec
                                           const SampleStream&, std::uint64_t&);
 extern template glm::vec3 radiance<true>(const Integrator&, glm::vec3, glm::vec3, RayHit,
                                          const SampleStream&, std::uint64_t&);
+
+// The same for the path integrator (integrator.path).
+template <bool kMedia>
+glm::vec3 path_radiance(const Integrator& integrator, glm::vec3 o, glm::vec3 d, RayHit hit,
+                        const SampleStream& samples, std::uint64_t& rays);
+
+extern template glm::vec3 path_radiance<false>(const Integrator&, glm::vec3, glm::vec3, RayHit,
+                                               const SampleStream&, std::uint64_t&);
+extern template glm::vec3 path_radiance<true>(const Integrator&, glm::vec3, glm::vec3, RayHit,
+                                              const SampleStream&, std::uint64_t&);
 
 }  // namespace lensbake::render

@@ -19,23 +19,31 @@
 
 namespace lensbake::render {
 
-enum class MaterialKind { diffuse, mirror, glossy, emissive };
+enum class MaterialKind { diffuse, mirror, glossy, emissive, dielectric, conductor };
 
-inline constexpr config::NameTable<MaterialKind, 4> kMaterialKindNames{{
+inline constexpr config::NameTable<MaterialKind, 6> kMaterialKindNames{{
     {MaterialKind::diffuse, "diffuse"},
     {MaterialKind::mirror, "mirror"},
     {MaterialKind::glossy, "glossy"},
     {MaterialKind::emissive, "emissive"},
+    {MaterialKind::dielectric, "dielectric"},
+    {MaterialKind::conductor, "conductor"},
 }};
 
-// One flat struct for every kind: the integrator reads it per hit without a visit.
+// One flat struct for every kind: the integrator reads it per hit without a visit
+// (render/integrator/bsdf.h says what each kind does with light).
 struct Material {
     std::string name;
     MaterialKind kind = MaterialKind::diffuse;
-    glm::vec3 albedo{0.0f};    // diffuse reflectance (diffuse; optional base of mirror/glossy)
-    glm::vec3 tint{0.0f};      // specular reflectance (mirror, glossy)
-    float roughness = 0.0f;    // glossy: GGX alpha = roughness^2
+    glm::vec3 albedo{0.0f};    // diffuse reflectance (diffuse; optional base of mirror, glossy and
+                               // emissive)
+    glm::vec3 tint{0.0f};      // mirror, glossy: specular reflectance; dielectric: transmittance;
+                               // conductor with conductor_schlick: reflectance at normal incidence
+    float roughness = 0.0f;    // glossy, conductor: GGX alpha = roughness^2 (conductor: 0 smooth)
     glm::vec3 radiance{0.0f};  // emissive: W / (m^2 sr), both sides
+    float ior = 1.5f;          // dielectric: index of refraction inside (outside: 1)
+    glm::vec3 eta{0.0f}, k{0.0f};    // conductor: complex index eta + i k per channel
+    bool conductor_schlick = false;  // conductor: Schlick's Fresnel from tint, not eta and k
     bool specular() const { return kind == MaterialKind::mirror || kind == MaterialKind::glossy; }
 };
 
@@ -136,8 +144,19 @@ struct VdbVolume {
 
 using Volume = std::variant<HomogeneousVolume, VdbVolume>;
 
+// Light transport (render/integrator/integrator.h): Whitted-style (the paper's) or path tracing.
+enum class IntegratorKind { whitted, path };
+
+inline constexpr config::NameTable<IntegratorKind, 2> kIntegratorKindNames{{
+    {IntegratorKind::whitted, "whitted"},
+    {IntegratorKind::path, "path"},
+}};
+
 struct RenderSettings {
-    int max_depth = 5;  // specular bounces (mirror / glossy reflection rays) per camera ray
+    IntegratorKind integrator = IntegratorKind::whitted;
+    // whitted: specular bounces (mirror, glossy, glass reflection rays) per camera ray;
+    // path: scattering events per path (pbrt's maxdepth: 1 is direct light only)
+    int max_depth = 5;
 };
 
 struct Scene {

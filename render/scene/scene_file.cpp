@@ -25,6 +25,10 @@ using config::kMaxCoordinate_m;
 using config::kMaxEmission;
 constexpr config::Range kLength_m{config::kMinLength_m, config::kMaxLength_m, false, "m"};
 constexpr config::Range kScale{config::kMinLength_m, config::kMaxLength_m, false, ""};
+// A dielectric's index (inside; outside is 1): diamond is 2.42, no optical glass reaches 4.
+constexpr config::Range kIndexOfRefraction{1.0, 4.0, true, ""};
+// A conductor's complex index: measured metals' eta and k in the visible stay below 10.
+constexpr double kMaxConductorIndex = 20.0;
 
 glm::vec3 to_float(const glm::dvec3& v) {
     return glm::vec3(v);
@@ -53,7 +57,8 @@ struct Reader {
             JsonFields f(value, scene.file, fmt::format("materials.{}", config::printable(name)));
             Material m;
             m.name = name;
-            if (const auto kind = f.choice("type", kMaterialKindNames, std::nullopt)) m.kind = *kind;
+            if (const auto kind = f.choice("type", kMaterialKindNames, std::nullopt))
+                m.kind = *kind;
             switch (m.kind) {
                 case MaterialKind::diffuse:
                     m.albedo = to_float(f.color("albedo", glm::dvec3(0.8), 1.0));
@@ -78,6 +83,14 @@ struct Reader {
                     break;
                 case MaterialKind::emissive:
                     m.radiance = to_float(f.required_color("radiance", kMaxEmission));
+                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.0), 1.0));
+                    break;
+                case MaterialKind::dielectric:
+                    m.ior = static_cast<float>(f.number_in("ior", 1.5, kIndexOfRefraction));
+                    m.tint = to_float(f.color("tint", glm::dvec3(1.0), 1.0));
+                    break;
+                case MaterialKind::conductor:
+                    read_conductor(f, m);
                     break;
             }
             if (m.specular() && f.ok()) {
@@ -90,6 +103,27 @@ struct Reader {
             if (!set_error(f.finish())) return;
             scene.materials.push_back(m);
         }
+    }
+
+    // A metal: measured (eta and k per channel) or an artist's colour, smooth or rough.
+    static void read_conductor(JsonFields& f, Material& m) {
+        const bool measured = f.has("eta") || f.has("k");
+        if (f.has("color") && measured) {
+            f.fail("color",
+                   "give either color (an artist's reflectance at normal incidence) or "
+                   "eta and k (a measured complex index), not both");
+            return;
+        }
+        if (measured) {
+            m.eta = to_float(f.required_color("eta", kMaxConductorIndex));
+            m.k = to_float(f.required_color("k", kMaxConductorIndex));
+            for (int c = 0; c < 3 && f.ok(); ++c)
+                if (!(m.eta[c] > 0.0f)) f.fail("eta", "every channel of eta must be positive");
+        } else {
+            m.tint = to_float(f.required_color("color", 1.0));
+            m.conductor_schlick = true;
+        }
+        m.roughness = static_cast<float>(f.fraction("roughness", 0.0));
     }
 
     int material(JsonFields& f) {
@@ -554,6 +588,9 @@ tl::expected<Scene, std::string> read_scene(const json& root, const std::string&
     r.scene.film = camera_film->film;
     JsonFields render_fields = top.object("render");
     r.scene.render.max_depth = render_fields.integer("max_depth", r.scene.render.max_depth, 0, 64);
+    if (const auto kind =
+            render_fields.choice("integrator", kIntegratorKindNames, r.scene.render.integrator))
+        r.scene.render.integrator = *kind;
     if (!r.set_error(render_fields.finish())) return tl::unexpected(r.error);
     if (!r.set_error(top.finish())) return tl::unexpected(r.error);
 

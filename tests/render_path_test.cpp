@@ -1,0 +1,435 @@
+// The path integrator (render/integrator/path.cpp) and the materials it shares with the Whitted
+// integrator (render/integrator/bsdf.h): Fresnel against closed forms; every BSDF's sampling
+// against its evaluation (the same pdf, and the same albedo from two independent estimators);
+// white furnaces for every material and roughness, rendered with both integrators; path tracing
+// against closed forms (a diffuse sphere inside an emitting sphere renders as albedo * Le, an
+// emitting enclosure of albedo a as Le / (1 - a)); multiple importance sampling against light
+// sampling alone; the scene file's new keys and their errors.
+//
+// Statistical checks compare with the estimator's own standard error: |z| < 4.5 (p < 1e-5 per
+// check).
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <catch2/catch.hpp>
+#include <glm/geometric.hpp>
+
+#include "common/image/metrics.h"
+#include "render/camera/scene_camera.h"
+#include "render/frame/renderer.h"
+#include "render/integrator/bsdf.h"
+#include "render/scene/scene_file.h"
+#include "tests/test_helpers.h"
+
+using namespace lensbake;
+using namespace lensbake::render;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+fs::path temp_dir() {
+    return testing::temp_dir_named("render-path");
+}
+
+Scene parse(const std::string& text) {
+    auto s = parse_scene(text, (temp_dir() / "scene.json").string());
+    INFO(text);
+    REQUIRE(s);
+    return std::move(*s);
+}
+
+std::string error_of(const std::string& text) {
+    auto s = parse_scene(text, (temp_dir() / "bad.json").string());
+    return s ? std::string() : s.error();
+}
+
+RenderResult render_scene(const Scene& scene) {
+    auto cam = make_scene_camera(scene.camera, scene.film, scene.file, {});
+    INFO((cam ? std::string() : cam.error()));
+    REQUIRE(cam);
+    RenderOptions options;
+    options.threads = 2;
+    auto result = render::render(scene, *cam, options);
+    INFO((result ? std::string() : result.error()));
+    REQUIRE(result);
+    return std::move(*result);
+}
+
+// The image's mean and the variance of that mean (pixels are independent).
+struct ImageMean {
+    glm::dvec3 rgb{0.0};
+    double luminance = 0.0;
+    double variance = 0.0;
+};
+
+ImageMean image_mean(const RenderResult& r) {
+    ImageMean m;
+    const double n = static_cast<double>(r.image.pixels.size());
+    for (int y = 0; y < r.image.height; ++y)
+        for (int x = 0; x < r.image.width; ++x) {
+            const glm::vec3 c = r.image.at(x, y);
+            m.rgb += glm::dvec3(c) / n;
+            m.luminance += image::luminance(c) / n;
+            m.variance += r.aovs.variance_of_mean.at(x, y) / (n * n);
+        }
+    return m;
+}
+
+double z_of(double estimate, double expected, double standard_error) {
+    return standard_error > 0.0 ? (estimate - expected) / standard_error
+                                : (estimate == expected ? 0.0 : 1e9);
+}
+
+// The opening of a scene file: "{" and a narrow pinhole at `position` looking at `look_at`
+// (f = 500 mm, a `sensor_mm` square sensor: every ray within a fraction of a degree of the
+// axis), and the film.
+std::string narrow_camera(const std::string& position, const std::string& look_at, double sensor_mm,
+                          int pixels, int spp) {
+    return fmt::format(R"({{"camera": {{"type": "pinhole", "focal_length_mm": 500,
+                                    "sensor_mm": [{0}, {0}], "position": {1},
+                                    "look_at": {2}}},
+                        "film": {{"width": {3}, "height": {3}, "spp": {4}, "seed": 7}})",
+                       sensor_mm, position, look_at, pixels, spp);
+}
+
+Material material(const std::string& json) {
+    const Scene s = parse(R"({"camera": {"type": "pinhole"}, "materials": {"m": )" + json + "}}");
+    REQUIRE(s.materials.size() == 1);
+    return s.materials[0];
+}
+
+// The materials every BSDF check runs over: each kind with smooth parts, several roughnesses.
+const std::vector<std::string>& smooth_materials() {
+    static const std::vector<std::string> list = {
+        R"({"type": "diffuse", "albedo": 0.8})",
+        R"({"type": "glossy", "tint": 1, "roughness": 0.1})",
+        R"({"type": "glossy", "tint": 1, "roughness": 0.5})",
+        R"({"type": "glossy", "tint": 1, "roughness": 1})",
+        R"({"type": "glossy", "tint": 0.4, "albedo": 0.5, "roughness": 0.3})",
+        R"({"type": "conductor", "color": [0.95, 0.64, 0.54], "roughness": 0.2})",
+        R"({"type": "conductor", "eta": [0.2, 0.92, 1.1], "k": [3.9, 2.45, 2.14], "roughness": 0.6})",
+        R"({"type": "conductor", "color": 1, "roughness": 1})",
+        R"({"type": "emissive", "radiance": 1, "albedo": 0.7})",
+    };
+    return list;
+}
+
+}  // namespace
+
+TEST_CASE("Fresnel: dielectric and conductor against closed forms", "[render][path]") {
+    // normal incidence: ((n - 1) / (n + 1))^2, and ((n - 1)^2 + k^2) / ((n + 1)^2 + k^2)
+    for (const double n : {1.33, 1.5, 2.42}) {
+        CAPTURE(n);
+        const double r0 = (n - 1) * (n - 1) / ((n + 1) * (n + 1));
+        CHECK(bsdf::fresnel_dielectric(1.0f, static_cast<float>(n)) == Approx(r0).epsilon(1e-5));
+        CHECK(bsdf::fresnel_dielectric(1.0f, static_cast<float>(1 / n)) ==
+              Approx(r0).epsilon(1e-5));
+        for (const double k : {0.0, 0.5, 3.0}) {
+            const double rc = ((n - 1) * (n - 1) + k * k) / ((n + 1) * (n + 1) + k * k);
+            CHECK(bsdf::fresnel_conductor(1.0f, static_cast<float>(n), static_cast<float>(k)) ==
+                  Approx(rc).epsilon(1e-5));
+        }
+        // a conductor without absorption is a dielectric at every angle
+        for (const float c : {0.05f, 0.3f, 0.7f, 0.95f})
+            CHECK(bsdf::fresnel_conductor(c, static_cast<float>(n), 0.0f) ==
+                  Approx(bsdf::fresnel_dielectric(c, static_cast<float>(n))).margin(1e-5));
+    }
+    // Brewster's angle (tan = n): the parallel part vanishes, so R = r_perp^2 / 2
+    const double n = 1.5, theta_b = std::atan(n);
+    const double ci = std::cos(theta_b), ct = std::cos(std::asin(std::sin(theta_b) / n));
+    const double r_perp = (ci - n * ct) / (ci + n * ct);
+    CHECK(bsdf::fresnel_dielectric(static_cast<float>(ci), 1.5f) ==
+          Approx(0.5 * r_perp * r_perp).epsilon(1e-4));
+    // total internal reflection from inside glass beyond the critical angle asin(1 / 1.5)
+    CHECK(bsdf::fresnel_dielectric(std::cos(0.8f), 1.0f / 1.5f) == 1.0f);
+    CHECK(bsdf::fresnel_dielectric(std::cos(0.7f), 1.0f / 1.5f) < 1.0f);
+    // grazing: everything reflects
+    CHECK(bsdf::fresnel_dielectric(0.0f, 1.5f) == Approx(1.0f));
+}
+
+TEST_CASE("BSDFs: sampling agrees with evaluation, and no albedo exceeds 1", "[render][path]") {
+    // For each material and a few outgoing angles: (1) a sample's pdf and weight are evaluate()'s
+    // pdf and f cos / pdf at its direction; (2) the albedo estimated from the samples' weights
+    // equals the albedo estimated by integrating evaluate() over uniformly chosen directions (two
+    // independent estimators of the same integral), and neither exceeds 1; (3) the sampling pdf
+    // integrates to at most 1.
+    const glm::vec3 n(0, 0, 1);
+    for (const std::string& json : smooth_materials()) {
+        const Material m = material(json);
+        for (const float theta : {0.1f, 0.8f, 1.3f}) {
+            CAPTURE(json, theta);
+            const glm::vec3 wo(std::sin(theta), 0.0f, std::cos(theta));
+            std::mt19937 rng(11);
+            std::uniform_real_distribution<float> u(0.0f, 1.0f);
+            constexpr int kN = 40000;
+            double sum_w = 0, sum_w2 = 0;
+            int mismatches = 0;
+            for (int i = 0; i < kN; ++i) {
+                const bsdf::Sample s = bsdf::sample(m, n, n, wo, true, u(rng), u(rng), u(rng));
+                const double w = bsdf::luminance(s.weight);
+                sum_w += w;
+                sum_w2 += w * w;
+                if (s.weight == glm::vec3(0.0f)) continue;
+                REQUIRE_FALSE(s.delta);
+                const bsdf::Eval e = bsdf::evaluate(m, n, n, wo, s.wi);
+                if (std::abs(e.pdf - s.pdf) > 1e-4f * e.pdf ||
+                    glm::length(e.f_cos / e.pdf - s.weight) > 1e-4f * glm::length(s.weight))
+                    ++mismatches;
+            }
+            CHECK(mismatches == 0);
+            const double albedo_sampled = sum_w / kN;
+            const double se_sampled =
+                std::sqrt(std::max(0.0, sum_w2 / kN - albedo_sampled * albedo_sampled) / kN);
+            // uniform hemisphere directions: f cos / (1 / 2 pi); also the pdf's integral
+            double sum_f = 0, sum_f2 = 0, sum_pdf = 0;
+            for (int i = 0; i < kN; ++i) {
+                const float z = u(rng), phi = 2.0f * static_cast<float>(kPi) * u(rng);
+                const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
+                const glm::vec3 wi(r * std::cos(phi), r * std::sin(phi), z);
+                const bsdf::Eval e = bsdf::evaluate(m, n, n, wo, wi);
+                const double f = bsdf::luminance(e.f_cos) * 2.0 * kPi;
+                sum_f += f;
+                sum_f2 += f * f;
+                sum_pdf += e.pdf * 2.0 * kPi;
+            }
+            const double albedo_integrated = sum_f / kN;
+            const double se_integrated =
+                std::sqrt(std::max(0.0, sum_f2 / kN - albedo_integrated * albedo_integrated) / kN);
+            CAPTURE(albedo_sampled, se_sampled, albedo_integrated, se_integrated);
+            CHECK(std::abs(albedo_sampled - albedo_integrated) <
+                  4.5 * std::hypot(se_sampled, se_integrated));
+            CHECK(albedo_sampled <= 1.0 + 4.5 * se_sampled);
+            CHECK(albedo_sampled > 0.2);  // a BSDF that reflects something
+            CHECK(sum_pdf / kN <= 1.0 + 0.05);
+        }
+    }
+}
+
+TEST_CASE("white furnace: every material in a uniform environment", "[render][path]") {
+    // A sphere of radius 1 at the origin seen by a narrow camera from z = 4, inside an
+    // environment of radiance 1. Under `path` (depth 64) a material returns at most the
+    // environment, and exactly it where it loses nothing: a white mirror, smooth glass, a smooth
+    // metal of colour 1, a white diffuse sphere (noise only). Under `whitted` (depth 64) the
+    // specular materials that recurse return exactly the environment too.
+    struct Case {
+        std::string json;
+        bool lossless;
+        bool whitted_exact;
+    };
+    const Case c = GENERATE(
+        Case{R"({"type": "diffuse", "albedo": 1})", true, false},
+        Case{R"({"type": "mirror", "tint": 1})", true, true},
+        Case{R"({"type": "dielectric", "ior": 1.5})", true, true},
+        Case{R"({"type": "dielectric", "ior": 2.4})", true, true},
+        Case{R"({"type": "conductor", "color": 1})", true, true},
+        Case{R"({"type": "conductor", "color": 1, "roughness": 0.3})", false, false},
+        Case{R"({"type": "conductor", "color": 1, "roughness": 1})", false, false},
+        Case{R"({"type": "conductor", "eta": [0.2, 0.92, 1.1], "k": [3.9, 2.45, 2.14]})", false,
+             false},
+        Case{R"({"type": "glossy", "tint": 1, "roughness": 0.2})", false, false},
+        Case{R"({"type": "glossy", "tint": 1, "roughness": 1})", false, false},
+        Case{R"({"type": "glossy", "tint": 0.5, "albedo": 0.5, "roughness": 0.5})", false, false},
+        Case{R"({"type": "mirror", "tint": 0.5, "albedo": 0.5})", false, false});
+    CAPTURE(c.json);
+    const std::string scene_json = narrow_camera("[0, 0, 4]", "[0, 0, 0]", 40, 12, 256) +
+                                   R"(, "render": {"integrator": "path", "max_depth": 64},
+             "materials": {"m": )" +
+                                   c.json + R"(},
+             "shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}],
+             "lights": [{"type": "environment", "radiance": 1}]})";
+    Scene scene = parse(scene_json);
+    const ImageMean m = image_mean(render_scene(scene));
+    const double se = std::sqrt(m.variance);
+    CAPTURE(m.luminance, se);
+    if (c.lossless) {
+        // (a mirror returns exactly 1 with no noise at all)
+        CHECK(std::abs(m.luminance - 1.0) <= std::max(4.5 * se, 1e-5));
+        CHECK(m.luminance == Approx(1.0).epsilon(0.02));  // and the noise is small enough to tell
+    } else {
+        CHECK(m.luminance <= 1.0 + 4.5 * se);
+        // single-scattering GGX at roughness 1 keeps 31 % at normal incidence (quadrature)
+        CHECK(m.luminance > 0.25);
+    }
+    // whitted
+    scene.render.integrator = IntegratorKind::whitted;
+    const ImageMean w = image_mean(render_scene(scene));
+    CAPTURE(w.luminance);
+    CHECK(w.luminance <= 1.0 + 4.5 * std::sqrt(w.variance) + 1e-5);
+    if (c.whitted_exact) CHECK(w.luminance == Approx(1.0).epsilon(1e-3));
+}
+
+TEST_CASE("path tracing: a diffuse sphere inside an emitting sphere renders as albedo * Le",
+          "[render][path]") {
+    // Every direction from the inner sphere (radius 0.5, albedo a) meets the outer one (radius
+    // 10, emitting Le, reflecting nothing): the path estimate is a Le for every sample.
+    const double a = 0.6;
+    const Scene scene = parse(narrow_camera("[0, 0, 3]", "[0, 0, 0]", 20, 8, 16) +
+                              fmt::format(R"(, "render": {{"integrator": "path"}},
+        "materials": {{"ball": {{"type": "diffuse", "albedo": {}}},
+                      "sky": {{"type": "emissive", "radiance": [2, 3, 4]}}}},
+        "shapes": [{{"type": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "ball"}},
+                   {{"type": "sphere", "center": [0, 0, 0], "radius": 10, "material": "sky"}}]}})",
+                                          a));
+    const RenderResult r = render_scene(scene);
+    for (const glm::vec3& c : r.image.pixels) {
+        CHECK(c.x == Approx(2 * a).epsilon(1e-5));
+        CHECK(c.y == Approx(3 * a).epsilon(1e-5));
+        CHECK(c.z == Approx(4 * a).epsilon(1e-5));
+    }
+}
+
+TEST_CASE("path tracing: an emitting enclosure of albedo a renders as Le / (1 - a)",
+          "[render][path]") {
+    // Inside a sphere that emits Le and reflects diffusely with albedo a, the radiance is the
+    // geometric series Le (1 + a + a^2 + ...) everywhere: Russian roulette and a deep enough
+    // depth limit (a^64 is negligible) must find it.
+    const double a = GENERATE(0.3, 0.8);
+    CAPTURE(a);
+    const Scene scene = parse(narrow_camera("[0, 0, 0.5]", "[0, 0, 0]", 20, 16, 64) +
+                              fmt::format(R"(, "render": {{"integrator": "path", "max_depth": 64}},
+        "materials": {{"wall": {{"type": "emissive", "radiance": 1, "albedo": {}}}}},
+        "shapes": [{{"type": "sphere", "center": [0, 0, 0], "radius": 2, "material": "wall"}}]}})",
+                                          a));
+    const ImageMean m = image_mean(render_scene(scene));
+    const double expected = 1.0 / (1.0 - a), se = std::sqrt(m.variance);
+    CAPTURE(m.luminance, expected, se);
+    CHECK(std::abs(z_of(m.luminance, expected, se)) < 4.5);
+    CHECK(se < 0.01 * expected);
+}
+
+TEST_CASE("path tracing: MIS of light and BSDF samples against each alone", "[render][path]") {
+    // A floor under a quad light and a sphere light, direct light only (depth 1). Three unbiased
+    // estimators of one image: (1) path tracing, light samples and BSDF samples weighted by the
+    // power heuristic; (2) path tracing with the lights replaced by emissive shapes of the same
+    // radiance, which only BSDF samples find; (3) for a diffuse floor, the Whitted integrator,
+    // which samples the lights alone. Their means agree.
+    const std::string floor = GENERATE(std::string(R"({"type": "diffuse", "albedo": 0.7})"),
+                                       std::string(R"({"type": "glossy", "tint": 0.5,
+                                                      "albedo": 0.3, "roughness": 0.4})"),
+                                       std::string(R"({"type": "conductor", "color": 0.9,
+                                                      "roughness": 0.3})"));
+    CAPTURE(floor);
+    const std::string head = narrow_camera("[0, 0.8, 2.5]", "[0, 0, 0]", 200, 16, 256) +
+                             R"(, "render": {"integrator": "path", "max_depth": 1},
+        "materials": {"floor": )" +
+                             floor + R"(, "glow2": {"type": "emissive", "radiance": 2},
+                      "glow5": {"type": "emissive", "radiance": 5}},
+        "shapes": [{"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "floor"})";
+    const Scene lights = parse(head + R"(],
+        "lights": [
+            {"type": "quad", "corner": [-0.5, 1, -0.5], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1],
+             "radiance": 2},
+            {"type": "sphere", "center": [0.6, 0.3, 0.2], "radius": 0.15, "radiance": 5}]})");
+    const Scene shapes = parse(head + R"(,
+            {"type": "quad", "corner": [-0.5, 1, -0.5], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1],
+             "material": "glow2"},
+            {"type": "sphere", "center": [0.6, 0.3, 0.2], "radius": 0.15, "material": "glow5"}]})");
+    const ImageMean p = image_mean(render_scene(lights));
+    const ImageMean b = image_mean(render_scene(shapes));
+    CAPTURE(p.luminance, b.luminance, std::sqrt(p.variance), std::sqrt(b.variance));
+    CHECK(std::abs(p.luminance - b.luminance) < 4.5 * std::sqrt(p.variance + b.variance));
+    CHECK(std::sqrt(p.variance + b.variance) < 0.03 * p.luminance);
+    CHECK(p.variance < b.variance);  // MIS is the better estimator here
+    if (floor.find("diffuse") == std::string::npos) return;
+    Scene whitted = lights;
+    whitted.render.integrator = IntegratorKind::whitted;
+    const ImageMean w = image_mean(render_scene(whitted));
+    CAPTURE(w.luminance, std::sqrt(w.variance));
+    CHECK(std::abs(p.luminance - w.luminance) < 4.5 * std::sqrt(p.variance + w.variance));
+}
+
+TEST_CASE("path tracing: paper scenes render, and depth 0 sees only emitters", "[render][path]") {
+    // Depth 0: camera rays only, what they see emitting (the lights and emissive materials).
+    Scene scene = parse(narrow_camera("[0, 0, 3]", "[0, 0, 0]", 40, 8, 4) +
+                        R"(, "render": {"integrator": "path", "max_depth": 0},
+        "materials": {"white": {"type": "diffuse", "albedo": 0.8}},
+        "shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "white"}],
+        "lights": [{"type": "environment", "radiance": 0.5}]})");
+    const ImageMean m = image_mean(render_scene(scene));
+    CHECK(m.luminance == 0.0);
+    scene.render.max_depth = 1;
+    CHECK(image_mean(render_scene(scene)).luminance > 0.3);
+}
+
+TEST_CASE("scene file: integrators and the new materials", "[render][path]") {
+    const std::string camera = R"({"camera": {"type": "pinhole"})";
+    const Scene s = parse(camera + R"(, "render": {"integrator": "path", "max_depth": 9},
+        "materials": {
+            "glass": {"type": "dielectric", "ior": 1.52, "tint": [0.9, 1, 0.9]},
+            "gold": {"type": "conductor", "eta": [0.14, 0.42, 1.37], "k": [3.98, 2.39, 1.6],
+                     "roughness": 0.25},
+            "copper": {"type": "conductor", "color": [0.95, 0.64, 0.54]},
+            "lamp": {"type": "emissive", "radiance": 3, "albedo": 0.5}}})");
+    CHECK(s.render.integrator == IntegratorKind::path);
+    CHECK(s.render.max_depth == 9);
+    REQUIRE(s.materials.size() == 4);
+    const auto named = [&](const std::string& name) -> const Material& {
+        for (const Material& m : s.materials)
+            if (m.name == name) return m;
+        FAIL("no material " << name);
+        return s.materials[0];
+    };
+    CHECK(named("glass").kind == MaterialKind::dielectric);
+    CHECK(named("glass").ior == Approx(1.52f));
+    CHECK(named("glass").tint.x == Approx(0.9f));
+    CHECK(named("gold").kind == MaterialKind::conductor);
+    CHECK_FALSE(named("gold").conductor_schlick);
+    CHECK(named("gold").k.z == Approx(1.6f));
+    CHECK(named("gold").roughness == Approx(0.25f));
+    CHECK(named("copper").conductor_schlick);
+    CHECK(named("copper").tint.y == Approx(0.64f));
+    CHECK(named("lamp").albedo.x == Approx(0.5f));
+    CHECK(parse(camera + "}").render.integrator == IntegratorKind::whitted);  // the default
+
+    CHECK_THAT(error_of(camera + R"(, "render": {"integrator": "bidir"}})"),
+               Contains("render.integrator") && Contains("path"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"g": {"type": "dielectric", "ior": 0.9}}})"),
+               Contains("materials.g.ior"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"g": {"type": "dielectric", "ior": 1.5,
+                                    "roughness": 0.1}}})"),
+               Contains("materials.g") && Contains("roughness"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"c": {"type": "conductor"}}})"),
+               Contains("materials.c.color"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"c": {"type": "conductor", "color": 0.9,
+                                    "eta": 1, "k": 1}}})"),
+               Contains("materials.c.color") && Contains("not both"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"c": {"type": "conductor", "eta": 1}}})"),
+               Contains("materials.c.k"));
+    CHECK_THAT(
+        error_of(camera + R"(, "materials": {"c": {"type": "conductor", "eta": 0, "k": 1}}})"),
+        Contains("materials.c.eta"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"c": {"type": "conductor", "color": 0.9,
+                                    "roughness": 2}}})"),
+               Contains("materials.c.roughness"));
+}
+
+TEST_CASE("render --integrator and --max-depth", "[render][path]") {
+    const fs::path scene = temp_dir() / "cli.json";
+    std::ofstream(scene) << narrow_camera("[0, 0, 3]", "[0, 0, 0]", 40, 8, 4) + R"(,
+        "materials": {"white": {"type": "diffuse", "albedo": 0.8}},
+        "shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "white"}],
+        "lights": [{"type": "environment", "radiance": 0.5}]})";
+    const std::string render = std::string(LENSBAKE_BIN_DIR) + "/render";
+    const std::string out = (temp_dir() / "cli.exr").string();
+    auto r = testing::run_command(render + " " + scene.string() +
+                                  " --integrator path --max-depth 3 -o " + out);
+    CHECK(r.exit_code == 0);
+    CHECK_THAT(r.output, Contains("| path depth 3 |"));
+    r = testing::run_command(render + " " + scene.string() + " -o " + out);
+    CHECK_THAT(r.output, Contains("| whitted depth 5 |"));
+    r = testing::run_command(render + " " + scene.string() + " --integrator bdpt -o " + out);
+    CHECK(r.exit_code != 0);
+    CHECK_THAT(r.output, Contains("--integrator"));
+    r = testing::run_command(render + " " + scene.string() + " --max-depth 65 -o " + out);
+    CHECK(r.exit_code != 0);
+}
