@@ -233,6 +233,18 @@ void check_scene(const Scene& s) {
             if (environment) broken("two environment lights", "Scene::lights");
             environment = true;
             color(e->radiance, kFloatMax, "EnvironmentLight::radiance");
+        } else if (const auto* spot = std::get_if<SpotLight>(&light)) {
+            float_finite(spot->position, "SpotLight::position");
+            color(spot->intensity, kFloatMax, "SpotLight::intensity");
+            if (std::abs(glm::length(spot->direction) - 1.0) > 1e-9)
+                broken("direction not unit", "SpotLight::direction");
+            in_range(spot->cone_deg, 0.0, 90.0, "SpotLight::cone_deg");
+            in_range(spot->cone_delta_deg, 0.0, spot->cone_deg, "SpotLight::cone_delta_deg");
+        } else if (const auto* sun = std::get_if<DistantLight>(&light)) {
+            color(sun->irradiance, kFloatMax, "DistantLight::irradiance");
+            if (std::abs(glm::length(sun->direction) - 1.0) > 1e-9)
+                broken("direction not unit", "DistantLight::direction");
+            in_range(sun->angle_deg, 0.0, 30.0, "DistantLight::angle_deg");
         }
     }
 

@@ -9,6 +9,7 @@
 // Statistical checks compare with the estimator's own standard error: |z| < 4.5 (p < 1e-5 per
 // check).
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -432,4 +433,107 @@ TEST_CASE("render --integrator and --max-depth", "[render][path]") {
     CHECK_THAT(r.output, Contains("--integrator"));
     r = testing::run_command(render + " " + scene.string() + " --max-depth 65 -o " + out);
     CHECK(r.exit_code != 0);
+}
+
+TEST_CASE("spot lights: intensity on the axis, pbrt's smoothstep falloff, dark outside",
+          "[render][path]") {
+    // A spot 2 m above a diffuse floor (albedo 0.5), pointing down, I = 8 W/sr, cone 30 deg with
+    // a 10 deg falloff. A narrow camera looks straight down at floor points at angle theta off
+    // the axis: L = albedo / pi * I f(theta) cos(theta) / r^2, r = 2 / cos(theta), exactly (one
+    // point light: no noise), under both integrators.
+    const double theta_deg = GENERATE(0.0, 15.0, 25.0, 35.0);
+    const std::string integrator = GENERATE(std::string("whitted"), std::string("path"));
+    CAPTURE(theta_deg, integrator);
+    const double theta = theta_deg * kPi / 180.0;
+    const double x = 2.0 * std::tan(theta);
+    Scene scene = parse(
+        narrow_camera(fmt::format("[{}, 1, 0.001]", x), fmt::format("[{}, 0, 0]", x), 0.5, 2, 4) +
+        fmt::format(R"(, "render": {{"integrator": "{}", "max_depth": 3}},
+        "materials": {{"floor": {{"type": "diffuse", "albedo": 0.5}}}},
+        "shapes": [{{"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "floor"}}],
+        "lights": [{{"type": "spot", "position": [0, 2, 0], "look_at": [0, 0, 0], "intensity": 8,
+                    "cone_deg": 30, "cone_delta_deg": 10}}]}})",
+                    integrator));
+    const double c = std::cos(theta), r2 = 4.0 / (c * c);
+    // pbrt-v4's smoothstep(cos 30 deg, cos 20 deg, cos theta), written out here
+    const double lo = std::cos(30.0 * kPi / 180.0), hi = std::cos(20.0 * kPi / 180.0);
+    const double t = std::clamp((c - lo) / (hi - lo), 0.0, 1.0);
+    const double falloff = t * t * (3.0 - 2.0 * t);
+    const double expected = 0.5 / kPi * 8.0 * falloff * c / r2;
+    const ImageMean m = image_mean(render_scene(scene));
+    CAPTURE(m.luminance, expected);
+    CHECK(m.luminance == Approx(expected).epsilon(2e-3).margin(1e-9));
+    if (theta_deg == 35.0) CHECK(m.luminance == 0.0);
+}
+
+TEST_CASE("distant lights: irradiance E cos theta, and a visible disc of radiance E / (pi sin^2)",
+          "[render][path]") {
+    // A sun at 40 deg from the zenith over a diffuse floor (albedo 0.6): L = 0.6 / pi E cos 40
+    // for a direction (angle 0) and for a disc (its cos-weighted solid angle is pi sin^2(h)
+    // cos(theta) exactly, h the half-angle, while the disc is above the horizon).
+    const double angle = GENERATE(0.0, 0.53, 10.0);
+    const std::string integrator = GENERATE(std::string("whitted"), std::string("path"));
+    CAPTURE(angle, integrator);
+    const double theta = 40.0 * kPi / 180.0;
+    const std::string sun = fmt::format(R"({{"type": "distant", "direction": [{}, {}, 0],
+        "irradiance": 3, "angle_deg": {}}})",
+                                        std::sin(theta), std::cos(theta), angle);
+    const Scene floor = parse(narrow_camera("[0, 1, 0.001]", "[0, 0, 0]", 0.5, 4, 64) +
+                              fmt::format(R"(, "render": {{"integrator": "{}", "max_depth": 3}},
+        "materials": {{"floor": {{"type": "diffuse", "albedo": 0.6}}}},
+        "shapes": [{{"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "floor"}}],
+        "lights": [{}]}})",
+                                          integrator, sun));
+    const ImageMean m = image_mean(render_scene(floor));
+    const double expected = 0.6 / kPi * 3.0 * std::cos(theta);
+    CAPTURE(m.luminance, expected);
+    CHECK(m.luminance == Approx(expected).epsilon(angle == 0.0 ? 1e-5 : 2e-3));
+    if (angle == 0.0) return;
+    // looking at the sun: its disc's radiance (a camera narrower than the disc)
+    const Scene look = parse(
+        narrow_camera("[0, 0, 0]", fmt::format("[{}, {}, 0]", std::sin(theta), std::cos(theta)),
+                      0.5, 2, 4) +
+        fmt::format(R"(, "render": {{"integrator": "{}"}}, "lights": [{}]}})", integrator, sun));
+    const double h = 0.5 * angle * kPi / 180.0;
+    CHECK(image_mean(render_scene(look)).luminance ==
+          Approx(3.0 / (kPi * std::sin(h) * std::sin(h))).epsilon(1e-4));
+}
+
+TEST_CASE("scene file: spot and distant lights", "[render][path]") {
+    const std::string head = R"({"camera": {"type": "pinhole"}, "lights": [)";
+    const Scene s = parse(head + R"({"type": "spot", "position": [0, 3, 0], "direction": [0, -2, 0],
+                                    "intensity": [1, 2, 3], "cone_deg": 20},
+                                   {"type": "distant", "direction": [0, 0, 5], "irradiance": 2}]})");
+    REQUIRE(s.lights.size() == 2);
+    const auto& spot = std::get<SpotLight>(s.lights[0]);
+    CHECK(spot.direction.y == Approx(-1.0));
+    CHECK(spot.cone_deg == 20.0);
+    CHECK(spot.cone_delta_deg == 5.0);
+    const auto& sun = std::get<DistantLight>(s.lights[1]);
+    CHECK(sun.direction.z == Approx(1.0));
+    CHECK(sun.angle_deg == Approx(0.53));
+    CHECK(std::get<SpotLight>(parse(head + R"({"type": "spot", "position": [0, 3, 0],
+                                              "intensity": 1}]})")
+                                  .lights[0])
+              .direction.y == -1.0);  // the default: straight down
+
+    CHECK_THAT(error_of(head + R"({"type": "spot", "position": [0, 3, 0], "intensity": 1,
+                                   "direction": [0, -1, 0], "look_at": [0, 0, 0]}]})"),
+               Contains("lights[0].look_at") && Contains("not both"));
+    CHECK_THAT(error_of(head + R"({"type": "spot", "position": [0, 3, 0], "intensity": 1,
+                                   "look_at": [0, 3, 0]}]})"),
+               Contains("lights[0].look_at"));
+    CHECK_THAT(error_of(head + R"({"type": "spot", "position": [0, 3, 0], "intensity": 1,
+                                   "cone_deg": 10, "cone_delta_deg": 20}]})"),
+               Contains("lights[0].cone_delta_deg"));
+    CHECK_THAT(error_of(head + R"({"type": "spot", "position": [0, 3, 0], "intensity": 1,
+                                   "cone_deg": 95}]})"),
+               Contains("lights[0].cone_deg"));
+    CHECK_THAT(error_of(head + R"({"type": "distant", "direction": [0, 0, 0], "irradiance": 1}]})"),
+               Contains("lights[0].direction") && Contains("zero"));
+    CHECK_THAT(error_of(head + R"({"type": "distant", "direction": [0, 1, 0], "irradiance": 1,
+                                   "angle_deg": 45}]})"),
+               Contains("lights[0].angle_deg"));
+    CHECK_THAT(error_of(head + R"({"type": "distant", "direction": [0, 1, 0]}]})"),
+               Contains("lights[0].irradiance"));
 }

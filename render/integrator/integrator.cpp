@@ -5,6 +5,8 @@
 #include <limits>
 #include <numbers>
 
+#include <glm/trigonometric.hpp>
+
 #include <glm/geometric.hpp>
 
 #include "render/integrator/bsdf.h"
@@ -104,6 +106,41 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 sum += light.emission * (cos_s * 2.0f * kPi * one_minus_cos_max);
                 break;
             }
+            case LightKind::spot: {
+                glm::vec3 wi = light.position - p;
+                const float dist2 = glm::dot(wi, wi);
+                if (!(dist2 > 0.0f)) break;
+                wi /= std::sqrt(dist2);
+                const float cos_s = glm::dot(n_s, wi);
+                if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
+                const float falloff = spot_falloff(light, -glm::dot(wi, light.normal));
+                if (falloff == 0.0f) break;  // outside the cone: no shadow ray
+                ++rays;
+                if (segment_occluded(in, origin, light.position)) break;
+                float tr = 1.0f;
+                if constexpr (kMedia)
+                    tr = shadow_transmittance(in, origin, light.position, samples, bounce, i);
+                sum += light.emission * (tr * falloff * cos_s / dist2);
+                break;
+            }
+            case LightKind::distant: {
+                // a delta: E cos; a disc: uniform in its cone, L cos 2 pi (1 - cos_max)
+                const glm::vec3 wi = light.one_minus_cos > 0.0f
+                                         ? sample_cone(light.normal, light.one_minus_cos,
+                                                       samples.uniform(d), samples.uniform(d + 1))
+                                         : light.normal;
+                const float cos_s = glm::dot(n_s, wi);
+                if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
+                ++rays;
+                if (occluded(in, origin, wi, kInfinity)) break;
+                float tr = 1.0f;
+                if constexpr (kMedia)
+                    tr = shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i);
+                const float solid_angle =
+                    light.one_minus_cos > 0.0f ? 2.0f * kPi * light.one_minus_cos : 1.0f;
+                sum += light.emission * (tr * cos_s * solid_angle);
+                break;
+            }
             case LightKind::environment: {
                 // cosine-weighted hemisphere: L cos / (cos / pi) = pi L
                 const float r = std::sqrt(samples.uniform(d));
@@ -161,6 +198,28 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
             l.kind = LightKind::environment;
             l.emission = e->radiance;
             in.environment = e->radiance;
+        } else if (const auto* spot = std::get_if<SpotLight>(&light)) {
+            l.kind = LightKind::spot;
+            l.position = glm::vec3(spot->position);
+            l.normal = glm::vec3(spot->direction);
+            l.emission = spot->intensity;
+            const double outer = glm::radians(spot->cone_deg);
+            l.cos_outer = static_cast<float>(std::cos(outer));
+            l.cos_inner = static_cast<float>(std::cos(outer - glm::radians(spot->cone_delta_deg)));
+        } else if (const auto* sun = std::get_if<DistantLight>(&light)) {
+            l.kind = LightKind::distant;
+            l.normal = glm::vec3(sun->direction);
+            const double half = 0.5 * glm::radians(sun->angle_deg);
+            const double sin_half = std::sin(half);
+            l.cos_outer = static_cast<float>(std::cos(half));
+            // 1 - cos = 2 sin^2(half / 2), without cancellation
+            l.one_minus_cos = static_cast<float>(2.0 * std::pow(std::sin(0.5 * half), 2.0));
+            // a uniform disc of half-angle h gives a surface facing it E = L pi sin^2 h
+            l.emission = l.one_minus_cos > 0.0f
+                             ? glm::vec3(glm::dvec3(sun->irradiance) /
+                                         (std::numbers::pi * sin_half * sin_half))
+                             : sun->irradiance;
+            in.discs = in.discs || l.one_minus_cos > 0.0f;
         }
         in.lights.push_back(l);
     }
@@ -204,6 +263,7 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
         }
         if (hit.geom_id == RTC_INVALID_GEOMETRY_ID) {
             result += throughput * in.environment;
+            if (in.discs) result += throughput * distant_discs(in.lights, d);
             return result;
         }
         SurfaceHit s =

@@ -45,18 +45,42 @@
 
 namespace lensbake::render {
 
-enum class LightKind : std::uint8_t { point, quad, sphere, environment };
+enum class LightKind : std::uint8_t { point, quad, sphere, environment, spot, distant };
 
 // A light as the integrator samples it (scene space).
 struct LightData {
     LightKind kind = LightKind::point;
-    glm::vec3 position{0.0f};  // point: position; quad: corner; sphere: centre
+    glm::vec3 position{0.0f};  // point, spot: position; quad: corner; sphere: centre
     glm::vec3 edge_u{0.0f}, edge_v{0.0f};
-    glm::vec3 normal{0.0f};    // quad: unit emitting side
-    float area_m2 = 0.0f;      // quad
-    float radius_m = 0.0f;     // sphere
-    glm::vec3 emission{0.0f};  // point: intensity W/sr; others: radiance W/(m^2 sr)
+    glm::vec3 normal{0.0f};  // quad: unit emitting side; spot: unit axis; distant: unit toward it
+    float area_m2 = 0.0f;    // quad
+    float radius_m = 0.0f;   // sphere
+    // spot: the falloff's cosines (cos_outer: zero beyond; cos_inner: full within);
+    // distant: cos_outer is the disc's half-angle cosine, one_minus_cos its 1 - cos (exact)
+    float cos_outer = 0.0f, cos_inner = 0.0f, one_minus_cos = 0.0f;
+    // point, spot: intensity W/sr; distant: irradiance W/m^2 when a delta (one_minus_cos 0),
+    // else the disc's radiance; others: radiance W/(m^2 sr)
+    glm::vec3 emission{0.0f};
 };
+
+// A spot light's intensity factor toward a direction whose cosine with the axis is c: pbrt's
+// smoothstep from cos_outer (0) to cos_inner (1).
+inline float spot_falloff(const LightData& light, float c) {
+    if (c >= light.cos_inner) return 1.0f;
+    if (c <= light.cos_outer) return 0.0f;
+    const float t = (c - light.cos_outer) / (light.cos_inner - light.cos_outer);
+    return t * t * (3.0f - 2.0f * t);
+}
+
+// What the discs of distant lights send along a ray that leaves the scene in direction d.
+inline glm::vec3 distant_discs(const std::vector<LightData>& lights, const glm::vec3& d) {
+    glm::vec3 sum(0.0f);
+    for (const LightData& l : lights)
+        if (l.kind == LightKind::distant && l.one_minus_cos > 0.0f &&
+            glm::dot(d, l.normal) >= l.cos_outer)
+            sum += l.emission;
+    return sum;
+}
 
 struct Media;  // render/volume/medium.h
 
@@ -68,6 +92,7 @@ struct Integrator {
     int max_depth = 5;
     std::uint32_t stride = 2;  // random dimensions per bounce (sample_stream.h)
     bool path = false;         // path_radiance, not radiance
+    bool discs = false;        // a distant light with a disc: rays that leave the scene see it
     // Last, so that the fields above keep their offsets: radiance<false> is then the code of a
     // renderer without volumes, instruction for instruction (docs/BENCHMARKS.md, "Volumes").
     const Media* media = nullptr;  // the scene's volumes; null: none (use radiance<false>)

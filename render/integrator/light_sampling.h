@@ -51,4 +51,17 @@ inline SphereLightSample sample_sphere_light(const glm::vec3& dc, float dist2, f
     return s;
 }
 
+// A direction uniform in the cone of unit axis w whose half-angle has 1 - cos = one_minus_cos
+// (> 0): pdf = 1 / (2 pi one_minus_cos).
+inline glm::vec3 sample_cone(const glm::vec3& w, float one_minus_cos, float u0, float u1) {
+    constexpr float kPi = std::numbers::pi_v<float>;
+    const float x = u0 * one_minus_cos;  // 1 - cos_t
+    const float cos_t = 1.0f - x;
+    const float sin_t = std::sqrt(std::max(0.0f, x * (2.0f - x)));  // no cancellation near 1
+    const float phi = 2.0f * kPi * u1;
+    glm::vec3 t, b;
+    basis(w, t, b);
+    return (std::cos(phi) * sin_t) * t + (std::sin(phi) * sin_t) * b + cos_t * w;
+}
+
 }  // namespace lensbake::render

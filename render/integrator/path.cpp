@@ -87,6 +87,29 @@ LightSample sample_light(const LightData& light, const glm::vec3& p, const glm::
             s.target = p + ls.wi * ls.t_hit;
             break;
         }
+        case LightKind::spot: {
+            glm::vec3 wi = light.position - p;
+            const float dist2 = glm::dot(wi, wi);
+            if (!(dist2 > 0.0f)) return s;
+            s.wi = wi / std::sqrt(dist2);
+            const float falloff = spot_falloff(light, -glm::dot(s.wi, light.normal));
+            if (falloff == 0.0f) return s;
+            s.value = light.emission * (falloff / dist2);
+            s.target = light.position;
+            break;
+        }
+        case LightKind::distant: {
+            s.to_infinity = true;
+            if (light.one_minus_cos > 0.0f) {
+                s.wi = sample_cone(light.normal, light.one_minus_cos, u0, u1);
+                s.pdf = 1.0f / (2.0f * kPi * light.one_minus_cos);
+                s.value = light.emission / s.pdf;
+            } else {  // a delta: irradiance at normal incidence
+                s.wi = light.normal;
+                s.value = light.emission;
+            }
+            break;
+        }
         case LightKind::environment: {
             const float r = std::sqrt(u0);
             const float phi = 2.0f * kPi * u1;
@@ -111,7 +134,12 @@ float light_pdf(const LightData& light, const glm::vec3& from, const glm::vec3& 
                 const glm::vec3& d, float t) {
     switch (light.kind) {
         case LightKind::point:
+        case LightKind::spot:
             return 0.0f;
+        case LightKind::distant:
+            return light.one_minus_cos > 0.0f && glm::dot(d, light.normal) >= light.cos_outer
+                       ? 1.0f / (2.0f * kPi * light.one_minus_cos)
+                       : 0.0f;
         case LightKind::quad: {
             const float cos_l = -glm::dot(light.normal, d);
             return cos_l > 0.0f ? t * t / (cos_l * light.area_m2) : 0.0f;
@@ -157,7 +185,13 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
         if (hit.geom_id == RTC_INVALID_GEOMETRY_ID) {
             for (std::size_t i = 0; i < in.lights.size(); ++i) {
                 const LightData& light = in.lights[i];
-                if (light.kind != LightKind::environment) continue;
+                if (light.kind == LightKind::distant) {  // its disc, where the ray meets it
+                    if (!(light.one_minus_cos > 0.0f &&
+                          glm::dot(d, light.normal) >= light.cos_outer))
+                        continue;
+                } else if (light.kind != LightKind::environment) {
+                    continue;
+                }
                 const float w =
                     previous.delta
                         ? 1.0f

@@ -96,7 +96,26 @@ struct EnvironmentLight {
     glm::vec3 radiance{0.0f};  // constant, from every direction
 };
 
-using Light = std::variant<PointLight, QuadLight, SphereLight, EnvironmentLight>;
+// A point light that shines in a cone: pbrt's spot light (intensity on the axis, a smoothstep
+// falloff from cone - cone_delta to cone, zero beyond).
+struct SpotLight {
+    glm::dvec3 position{0.0};
+    glm::dvec3 direction{0.0, -1.0, 0.0};  // unit: the cone's axis
+    glm::vec3 intensity{0.0f};             // W / sr on the axis
+    double cone_deg = 30.0;                // half-angle where the light ends
+    double cone_delta_deg = 5.0;           // width of the falloff inside it
+};
+
+// Light from far away (the sun): a disc of angular diameter angle_deg around `direction`, of
+// uniform radiance, that gives `irradiance` to a surface facing it; angle 0: a direction only.
+struct DistantLight {
+    glm::dvec3 direction{0.0, 1.0, 0.0};  // unit: toward the light
+    glm::vec3 irradiance{0.0f};           // W / m^2 on a surface facing it
+    double angle_deg = 0.53;              // the disc's angular diameter
+};
+
+using Light =
+    std::variant<PointLight, QuadLight, SphereLight, EnvironmentLight, SpotLight, DistantLight>;
 
 // --- participating media (docs/scene-format.md, "volumes") --------------------------------------
 

@@ -304,7 +304,8 @@ struct Reader {
         bool environment = false;
         for (size_t i = 0; i < block->size() && error.empty(); ++i) {
             JsonFields f((*block)[i], scene.file, fmt::format("lights[{}]", i));
-            const int type = f.choice("type", {"point", "quad", "sphere", "environment"}, -1);
+            const int type =
+                f.choice("type", {"point", "quad", "sphere", "environment", "spot", "distant"}, -1);
             switch (type) {
                 case 0: {
                     PointLight l;
@@ -345,11 +346,68 @@ struct Reader {
                     scene.lights.emplace_back(l);
                     break;
                 }
+                case 4: {
+                    SpotLight l;
+                    l.position = f.required_vec3_within("position", kMaxCoordinate_m, "m");
+                    l.direction = aim(f, l.position);
+                    const glm::dvec3 intensity = f.required_color("intensity", kMaxEmission);
+                    l.intensity = to_float(intensity);
+                    add_emission(f, "intensity", intensity);
+                    l.cone_deg = f.number_in("cone_deg", l.cone_deg, {0.0, 90.0, true, "deg"});
+                    l.cone_delta_deg = f.number_in("cone_delta_deg", std::min(5.0, l.cone_deg),
+                                                   {0.0, 90.0, false, "deg"});
+                    if (f.ok() && l.cone_delta_deg > l.cone_deg)
+                        f.fail("cone_delta_deg",
+                               fmt::format("the falloff ({:g} deg) is wider than the cone ({:g} "
+                                           "deg)",
+                                           l.cone_delta_deg, l.cone_deg));
+                    scene.lights.emplace_back(l);
+                    break;
+                }
+                case 5: {
+                    DistantLight l;
+                    l.direction = unit_direction(f, "direction");
+                    const glm::dvec3 irradiance = f.required_color("irradiance", kMaxEmission);
+                    l.irradiance = to_float(irradiance);
+                    add_emission(f, "irradiance", irradiance);
+                    l.angle_deg = f.number_in("angle_deg", l.angle_deg, {0.0, 30.0, false, "deg"});
+                    scene.lights.emplace_back(l);
+                    break;
+                }
                 default:
                     break;
             }
             set_error(f.finish());
         }
+    }
+
+    // A required direction, normalised; not zero.
+    static glm::dvec3 unit_direction(JsonFields& f, std::string_view key) {
+        const glm::dvec3 d = f.required_vec3_within(key, kMaxCoordinate_m, "");
+        if (!f.ok()) return glm::dvec3(0.0, 1.0, 0.0);
+        const double length = glm::length(d);
+        if (!(length > 1e-12)) {
+            f.fail(key, "expected a direction, got the zero vector");
+            return glm::dvec3(0.0, 1.0, 0.0);
+        }
+        return d / length;
+    }
+
+    // A spot light's axis: `direction`, or toward `look_at` (not both), default straight down.
+    static glm::dvec3 aim(JsonFields& f, const glm::dvec3& position) {
+        if (f.has("direction") && f.has("look_at")) {
+            f.fail("look_at", "give direction or look_at, not both");
+            return glm::dvec3(0.0, -1.0, 0.0);
+        }
+        if (f.has("direction")) return unit_direction(f, "direction");
+        if (!f.has("look_at")) return glm::dvec3(0.0, -1.0, 0.0);
+        const glm::dvec3 target = f.required_vec3_within("look_at", kMaxCoordinate_m, "m");
+        const double length = glm::length(target - position);
+        if (f.ok() && !(length > 1e-9)) {
+            f.fail("look_at", "the light's look_at point is its position");
+            return glm::dvec3(0.0, -1.0, 0.0);
+        }
+        return f.ok() ? (target - position) / length : glm::dvec3(0.0, -1.0, 0.0);
     }
 
     // --- volumes (docs/scene-format.md, "volumes") ---------------------------------------------
@@ -447,6 +505,8 @@ struct Reader {
                 add_parallelogram(q->corner, q->edge_u, q->edge_v);
             } else if (const auto* s = std::get_if<SphereLight>(&light)) {
                 add(s->center - s->radius), add(s->center + s->radius);
+            } else if (const auto* spot = std::get_if<SpotLight>(&light)) {
+                add(spot->position);
             }
         }
     }

@@ -86,6 +86,35 @@ glm::vec3 scattered_direct_light(const Integrator& in, const glm::vec3& p, const
                                          2.0f * kPi * one_minus_cos_max);
                 break;
             }
+            case LightKind::spot: {
+                const glm::vec3 v = light.position - p;
+                const float dist2 = glm::dot(v, v);
+                const glm::vec3 wi = v / std::sqrt(dist2);
+                const float falloff = spot_falloff(light, -glm::dot(wi, light.normal));
+                if (falloff == 0.0f) break;
+                const float tr =
+                    visible_transmittance(in, p, light.position, samples, bounce, i, rays);
+                if (tr == 0.0f) break;
+                sum +=
+                    light.emission *
+                    (tr * falloff * phase_value(optics.phase, optics.g, glm::dot(wi, d)) / dist2);
+                break;
+            }
+            case LightKind::distant: {
+                const bool disc = light.one_minus_cos > 0.0f;
+                const glm::vec3 wi = disc
+                                         ? sample_cone(light.normal, light.one_minus_cos,
+                                                       samples.uniform(dl), samples.uniform(dl + 1))
+                                         : light.normal;
+                ++rays;
+                if (occluded(in, p, wi, kInfinity)) break;
+                const float solid_angle = disc ? 2.0f * kPi * light.one_minus_cos : 1.0f;
+                sum += light.emission *
+                       (transmittance(*in.media, p, wi, kInfinity, samples,
+                                      shadow_stream(in, bounce, i)) *
+                        phase_value(optics.phase, optics.g, glm::dot(wi, d)) * solid_angle);
+                break;
+            }
             case LightKind::environment: {
                 // a direction from the phase function: L p / p = L
                 const glm::vec3 wi = sample_phase_direction(
