@@ -308,24 +308,30 @@ TEST_CASE("path tracing: an emitting enclosure of albedo a renders as Le / (1 - 
     CHECK(se < 0.01 * expected);
 }
 
-TEST_CASE("path tracing: MIS of light and BSDF samples against each alone", "[render][path]") {
-    // A floor under a quad light and a sphere light, direct light only (depth 1). Three unbiased
-    // estimators of one image: (1) path tracing, light samples and BSDF samples weighted by the
-    // power heuristic; (2) path tracing with the lights replaced by emissive shapes of the same
-    // radiance, which only BSDF samples find; (3) for a diffuse floor, the Whitted integrator,
-    // which samples the lights alone. Their means agree.
+TEST_CASE("path tracing: lights and emissive shapes light a floor alike", "[render][path]") {
+    // A floor under a quad light and a sphere light, direct light only (depth 1). Unbiased
+    // estimators of one image, through separate code: (1) the lights, sampled by the light code
+    // the Whitted integrator shares, with BSDF samples weighted by the power heuristic; (2) the
+    // same as emissive shapes (emitters.h: one chosen by power per vertex); (3) the quad as an
+    // emissive OBJ mesh of two triangles; (4) for a diffuse floor, the Whitted integrator, which
+    // samples the lights alone. Their means agree.
     const std::string floor = GENERATE(std::string(R"({"type": "diffuse", "albedo": 0.7})"),
                                        std::string(R"({"type": "glossy", "tint": 0.5,
                                                       "albedo": 0.3, "roughness": 0.4})"),
                                        std::string(R"({"type": "conductor", "color": 0.9,
                                                       "roughness": 0.3})"));
     CAPTURE(floor);
+    const fs::path obj = temp_dir() / "square.obj";
+    std::ofstream(obj)
+        << "v -0.5 1 -0.5\nv 0.5 1 -0.5\nv 0.5 1 0.5\nv -0.5 1 0.5\nf 1 2 3\nf 1 3 4\n";
     const std::string head = narrow_camera("[0, 0.8, 2.5]", "[0, 0, 0]", 200, 16, 256) +
                              R"(, "render": {"integrator": "path", "max_depth": 1},
         "materials": {"floor": )" +
                              floor + R"(, "glow2": {"type": "emissive", "radiance": 2},
                       "glow5": {"type": "emissive", "radiance": 5}},
         "shapes": [{"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "floor"})";
+    const std::string ball =
+        R"({"type": "sphere", "center": [0.6, 0.3, 0.2], "radius": 0.15, "material": "glow5"})";
     const Scene lights = parse(head + R"(],
         "lights": [
             {"type": "quad", "corner": [-0.5, 1, -0.5], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1],
@@ -333,14 +339,20 @@ TEST_CASE("path tracing: MIS of light and BSDF samples against each alone", "[re
             {"type": "sphere", "center": [0.6, 0.3, 0.2], "radius": 0.15, "radiance": 5}]})");
     const Scene shapes = parse(head + R"(,
             {"type": "quad", "corner": [-0.5, 1, -0.5], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1],
-             "material": "glow2"},
-            {"type": "sphere", "center": [0.6, 0.3, 0.2], "radius": 0.15, "material": "glow5"}]})");
+             "material": "glow2"}, )" +
+                               ball + "]}");
+    const Scene mesh = parse(head + R"(,
+            {"type": "mesh", "file": ")" +
+                             obj.string() + R"(", "material": "glow2"}, )" + ball + "]}");
     const ImageMean p = image_mean(render_scene(lights));
-    const ImageMean b = image_mean(render_scene(shapes));
-    CAPTURE(p.luminance, b.luminance, std::sqrt(p.variance), std::sqrt(b.variance));
-    CHECK(std::abs(p.luminance - b.luminance) < 4.5 * std::sqrt(p.variance + b.variance));
-    CHECK(std::sqrt(p.variance + b.variance) < 0.03 * p.luminance);
-    CHECK(p.variance < b.variance);  // MIS is the better estimator here
+    CAPTURE(p.luminance, std::sqrt(p.variance));
+    CHECK(p.luminance > 0.01);
+    for (const Scene* other : {&shapes, &mesh}) {
+        const ImageMean b = image_mean(render_scene(*other));
+        CAPTURE(b.luminance, std::sqrt(b.variance));
+        CHECK(std::abs(p.luminance - b.luminance) < 4.5 * std::sqrt(p.variance + b.variance));
+        CHECK(std::sqrt(p.variance + b.variance) < 0.03 * p.luminance);
+    }
     if (floor.find("diffuse") == std::string::npos) return;
     Scene whitted = lights;
     whitted.render.integrator = IntegratorKind::whitted;

@@ -6,8 +6,9 @@
 // Dimensions: the camera uses those below sampling::dim::first_integrator; bounce b of the
 // integrator uses first_integrator + b * stride + k, with k = 0, 1 for the reflection sample
 // and k = 2 + 2 i, 3 + 2 i for light i (stride = 2 + 2 * light count). The path integrator adds
-// k = 2 + 2 n (the choice between a BSDF's parts) and 3 + 2 n (Russian roulette), n lights
-// (stride = 4 + 2 n).
+// k = 2 + 2 n (the choice between a BSDF's parts), 3 + 2 n (Russian roulette), 4 + 2 n and
+// 5 + 2 n (a point on an emissive surface) and 6 + 2 n (which emissive surface), n lights
+// (stride = 7 + 2 n).
 
 #include <cstdint>
 

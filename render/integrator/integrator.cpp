@@ -223,7 +223,8 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
         }
         in.lights.push_back(l);
     }
-    in.stride = (in.path ? 4 : 2) + 2 * static_cast<std::uint32_t>(in.lights.size());
+    in.stride = (in.path ? 7 : 2) + 2 * static_cast<std::uint32_t>(in.lights.size());
+    if (in.path) in.emitters = make_emitters(scene, geometry);
     return in;
 }
 

@@ -17,8 +17,9 @@
 // has a part that is not a delta (render/integrator/bsdf.h), one light sample per light (next-
 // event estimation), and one BSDF sample that continues the path; where the BSDF sample hits a
 // light that the light samples could also have chosen, the two are weighted by the power
-// heuristic (multiple importance sampling). Emissive materials are not sampled as lights: what
-// they emit is found by the BSDF samples alone, with weight 1. Russian roulette from the second
+// heuristic (multiple importance sampling). Emissive spheres, quads and meshes are area lights
+// too (emitters.h): one of them is sampled per vertex, chosen by power, and weighted against
+// the BSDF samples that hit them the same way. Russian roulette from the second
 // vertex on (survival probability: the throughput's largest channel, when below 1); at most
 // max_depth scattering vertices.
 //
@@ -40,6 +41,7 @@
 #include <glm/vec3.hpp>
 
 #include "render/frame/sample_stream.h"
+#include "render/integrator/emitters.h"
 #include "render/scene/embree_scene.h"
 #include "render/scene/scene.h"
 
@@ -99,6 +101,8 @@ struct Integrator {
     // Counts the rays not given to Embree because they are not traceable (below); the renderer
     // fails the render when any was. Null: not counted.
     std::atomic<std::uint64_t>* untraceable_rays = nullptr;
+    // path: the emissive shapes, sampled as area lights (emitters.h); empty under whitted
+    EmitterSet emitters;
 };
 
 // Embree asserts, and the process aborts, on a ray with a NaN or a coordinate beyond its

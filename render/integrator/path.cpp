@@ -9,6 +9,7 @@
 #include <glm/geometric.hpp>
 
 #include "render/integrator/bsdf.h"
+#include "render/integrator/emitters.h"
 #include "render/integrator/integrator.h"
 #include "render/integrator/light_sampling.h"
 #include "render/volume/volume_integrator.h"
@@ -220,7 +221,15 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
             s.n_shading = -s.n_shading;
         }
         const Material& m = in.materials[s.material];
-        if (m.kind == MaterialKind::emissive) result += throughput * m.radiance;
+        if (m.kind == MaterialKind::emissive) {
+            float w = 1.0f;
+            if (!previous.delta && !in.emitters.empty())
+                if (const int e = emitter_of(in.emitters, hit.geom_id, hit.prim_id, hit.inst_id);
+                    e >= 0)
+                    w = power_heuristic(previous.pdf, emitter_pdf(in.emitters, e, previous.p, d,
+                                                                  hit.t, s.n_geometric));
+            result += throughput * m.radiance * w;
+        }
         if (bounce >= in.max_depth) return result;
         const std::uint32_t dim =
             sampling::dim::first_integrator + static_cast<std::uint32_t>(bounce) * in.stride;
@@ -251,6 +260,26 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
                                                                           samples, bounce, i);
                 const float w = ls.pdf > 0.0f ? power_heuristic(ls.pdf, e.pdf) : 1.0f;
                 result += throughput * e.f_cos * ls.value * (w * transmittance);
+            }
+            if (!in.emitters.empty()) {  // one emissive surface, chosen by power
+                const std::uint32_t de = dim + 4 + 2 * lights;
+                const EmitterSample es =
+                    sample_emitters(in.emitters, s.p, samples.uniform(de + 2), samples.uniform(de),
+                                    samples.uniform(de + 1));
+                if (es.valid && glm::dot(s.n_geometric, es.wi) > 0.0f) {
+                    const bsdf::Eval e = bsdf::evaluate(m, n, s.n_geometric, wo, es.wi);
+                    if (e.f_cos != glm::vec3(0.0f)) {
+                        ++rays;
+                        if (!segment_occluded(in, origin, es.target)) {
+                            float transmittance = 1.0f;
+                            if constexpr (kMedia)  // the stream of a light past the last one
+                                transmittance = shadow_transmittance(in, origin, es.target, samples,
+                                                                     bounce, lights);
+                            result += throughput * e.f_cos * es.value *
+                                      (power_heuristic(es.pdf, e.pdf) * transmittance);
+                        }
+                    }
+                }
             }
         }
 

@@ -1,6 +1,7 @@
 #pragma once
-// The integrator's participating media (render/volume/medium.h): what radiance<true> (integrator.cpp)
-// calls where a scene has volumes. radiance<false>, for scenes without, calls none of it.
+// The integrator's participating media (render/volume/medium.h): what radiance<true>
+// (integrator.cpp) calls where a scene has volumes. radiance<false>, for scenes without, calls none
+// of it.
 //
 // Light transport, per ray segment (camera or reflection ray, to its first hit or to infinity):
 // delta tracking samples a collision with density sigma_t T; a collision ends the path with the
@@ -15,20 +16,24 @@
 // Random numbers: a collision's light samples reuse the dimensions the surface at that bounce
 // would have used (first_integrator + bounce * stride + 2 + 2 i, 3 + 2 i; a path either
 // collides or reaches the surface). Tracking streams (medium.h): bounce b uses streams
-// b (1 + lights) (the segment) and b (1 + lights) + 1 + i (shadow rays to light i).
+// b (1 + lights) (the segment) and b (1 + lights) + 1 + i (shadow rays to light i); under the
+// path integrator b (2 + lights) and b (2 + lights) + 1 + i, i = lights for the emissive surface.
 
 #include <cstdint>
 
 #include <glm/vec3.hpp>
 
+#include "render/frame/sample_stream.h"
 #include "render/integrator/integrator.h"
 #include "render/volume/medium.h"
-#include "render/frame/sample_stream.h"
 
 namespace lensbake::render {
 
+// (The path integrator has one shadow ray more per bounce, to an emissive surface: its stream is
+// light index lights.size().)
 inline std::uint32_t segment_stream(const Integrator& in, int bounce) {
-    return static_cast<std::uint32_t>(bounce) * (1u + static_cast<std::uint32_t>(in.lights.size()));
+    return static_cast<std::uint32_t>(bounce) *
+           ((in.path ? 2u : 1u) + static_cast<std::uint32_t>(in.lights.size()));
 }
 
 inline std::uint32_t shadow_stream(const Integrator& in, int bounce, std::size_t light) {
