@@ -176,6 +176,10 @@ void check_scene(const Scene& s) {
                 broken("roughness outside (0, 1]", "Material::roughness");
         }
         in_range(m.roughness, 0.0, 1.0, "Material::roughness");
+        in_range(m.metallic, 0.0, 1.0, "Material::metallic");
+        if (m.specular_albedo) broken("a table before the integrator", "Material::specular_albedo");
+        if (m.kind == MaterialKind::principled && !(m.ior > 1.0f && m.ior <= 4.0f))
+            broken("principled index outside (1, 4]", "Material::ior");
         if (m.kind == MaterialKind::dielectric && !(m.ior > 1.0f && m.ior <= 4.0f))
             broken("dielectric index outside (1, 4]", "Material::ior");
         if (m.kind == MaterialKind::conductor && !m.conductor_schlick) {

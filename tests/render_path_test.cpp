@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <string>
@@ -26,6 +27,7 @@
 #include "render/camera/scene_camera.h"
 #include "render/frame/renderer.h"
 #include "render/integrator/bsdf.h"
+#include "render/integrator/integrator.h"
 #include "render/scene/scene_file.h"
 #include "tests/test_helpers.h"
 
@@ -103,9 +105,12 @@ std::string narrow_camera(const std::string& position, const std::string& look_a
                        sensor_mm, position, look_at, pixels, spp);
 }
 
+// A material as the integrator holds it (a principled one with its layer's albedo table).
 Material material(const std::string& json) {
-    const Scene s = parse(R"({"camera": {"type": "pinhole"}, "materials": {"m": )" + json + "}}");
+    Scene s = parse(R"({"camera": {"type": "pinhole"}, "materials": {"m": )" + json + "}}");
     REQUIRE(s.materials.size() == 1);
+    static std::vector<std::shared_ptr<const SpecularAlbedoTable>> tables;
+    attach_albedo_tables(s.materials, tables);
     return s.materials[0];
 }
 
@@ -121,6 +126,10 @@ const std::vector<std::string>& smooth_materials() {
         R"({"type": "conductor", "eta": [0.2, 0.92, 1.1], "k": [3.9, 2.45, 2.14], "roughness": 0.6})",
         R"({"type": "conductor", "color": 1, "roughness": 1})",
         R"({"type": "emissive", "radiance": 1, "albedo": 0.7})",
+        R"({"type": "principled", "base_color": [0.8, 0.3, 0.1], "roughness": 0.4})",
+        R"({"type": "principled", "base_color": 1, "roughness": 0.2})",
+        R"({"type": "principled", "base_color": 0.9, "metallic": 1, "roughness": 0.3})",
+        R"({"type": "principled", "base_color": 0.5, "metallic": 0.5, "roughness": 1, "ior": 2})",
     };
     return list;
 }
@@ -240,7 +249,15 @@ TEST_CASE("white furnace: every material in a uniform environment", "[render][pa
         Case{R"({"type": "glossy", "tint": 1, "roughness": 0.2})", false, false},
         Case{R"({"type": "glossy", "tint": 1, "roughness": 1})", false, false},
         Case{R"({"type": "glossy", "tint": 0.5, "albedo": 0.5, "roughness": 0.5})", false, false},
-        Case{R"({"type": "mirror", "tint": 0.5, "albedo": 0.5})", false, false});
+        Case{R"({"type": "mirror", "tint": 0.5, "albedo": 0.5})", false, false},
+        // a white base under the dielectric layer keeps what the layer does not reflect
+        Case{R"({"type": "principled", "base_color": 1, "roughness": 0.5})", true, false},
+        Case{R"({"type": "principled", "base_color": 1, "roughness": 0})", true, false},
+        Case{R"({"type": "principled", "base_color": 1, "roughness": 1, "ior": 1.8})", true, false},
+        Case{R"({"type": "principled", "base_color": 0.6, "metallic": 0.5, "roughness": 0.3})",
+             false, false},
+        Case{R"({"type": "principled", "base_color": 1, "metallic": 1, "roughness": 0.7})", false,
+             false});
     CAPTURE(c.json);
     const std::string scene_json = narrow_camera("[0, 0, 4]", "[0, 0, 0]", 40, 12, 256) +
                                    R"(, "render": {"integrator": "path", "max_depth": 64},

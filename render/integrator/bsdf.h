@@ -14,6 +14,12 @@
 // |            | transmission), one chosen with the Fresnel probability                      |
 // | conductor  | a metal: exact conductor Fresnel (eta, k per channel) or Schlick's from an   |
 // |            | artist's colour (the reflectance at normal incidence); smooth or GGX        |
+// | principled | glTF's metallic-roughness: GGX with a Fresnel that blends the dielectric's  |
+// |            | (index ior) into Schlick's from the base colour as metallic goes to 1, over |
+// |            | Lambert (base colour) weighted by (1 - metallic) (1 - E(cos_o)), E the      |
+// |            | dielectric layer's directional albedo: what the layer does not reflect      |
+// |            | reaches the base, so the albedo is E + (1 - E) base <= 1 (energy kept       |
+// |            | exactly for a white base, up to the table's accuracy)                       |
 //
 // GGX: alpha = roughness^2, Smith's separable shadowing G1(wo) G1(wi), directions sampled from
 // the visible normals (Heitz 2018), so that a sample's weight is F G1(wi) <= F: energy is never
@@ -31,6 +37,31 @@
 
 #include "render/integrator/light_sampling.h"
 #include "render/scene/scene.h"
+
+namespace lensbake::render {
+
+// E(cos_o, roughness): the directional albedo of a GGX dielectric layer of one index (Fresnel
+// at the microfacet, Smith's G1 G1), integrated by stratified visible-normal samples on a grid
+// of kSize x kSize points, read bilinearly.
+struct SpecularAlbedoTable {
+    static constexpr int kSize = 32;
+    float ior = 1.5f;
+    float values[kSize * kSize] = {};  // [roughness][cos_o], both from 0 to 1
+
+    float at(float cos_o, float roughness) const {
+        const float x = std::clamp(cos_o, 0.0f, 1.0f) * (kSize - 1);
+        const float y = std::clamp(roughness, 0.0f, 1.0f) * (kSize - 1);
+        const int x0 = std::min(static_cast<int>(x), kSize - 2);
+        const int y0 = std::min(static_cast<int>(y), kSize - 2);
+        const float fx = x - static_cast<float>(x0), fy = y - static_cast<float>(y0);
+        const float* r0 = values + y0 * kSize;
+        const float* r1 = r0 + kSize;
+        return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+               fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+    }
+};
+
+}  // namespace lensbake::render
 
 namespace lensbake::render::bsdf {
 
@@ -129,28 +160,60 @@ inline float ggx_pdf(float cos_o, float cos_m, float alpha) {
     return smith_g1(cos_o, alpha) * ggx_d(cos_m, alpha) / (4.0f * cos_o);
 }
 
+// --- the principled material's layer ----------------------------------------------------------
+
+// The smallest GGX alpha: roughness 0 (common in glTF files) is a very sharp lobe, not a delta.
+inline constexpr float kMinAlpha = 1e-3f;
+
+// The table for a dielectric layer of index ior (bsdf.cpp).
+SpecularAlbedoTable make_specular_albedo_table(float ior);
+
 // --- the material's lobes --------------------------------------------------------------------
 
 inline float ggx_alpha(const Material& m) {
-    return m.roughness * m.roughness;
+    const float a = m.roughness * m.roughness;
+    return m.kind == MaterialKind::principled ? std::max(a, kMinAlpha) : a;
 }
 
-// The diffuse part's reflectance (Lambert), for every kind that has one.
-inline glm::vec3 diffuse_albedo(const Material& m) {
-    return m.kind == MaterialKind::dielectric || m.kind == MaterialKind::conductor ? glm::vec3(0.0f)
-                                                                                   : m.albedo;
+// The principled material's specular Fresnel at the microfacet (cos_h = wo . m).
+inline glm::vec3 principled_fresnel(const Material& m, float cos_h) {
+    const float c = 1.0f - std::clamp(cos_h, 0.0f, 1.0f);
+    const float c5 = c * c * c * c * c;
+    const glm::vec3 metal = m.albedo + (glm::vec3(1.0f) - m.albedo) * c5;
+    return (1.0f - m.metallic) * fresnel_dielectric(cos_h, m.ior) + m.metallic * metal;
+}
+
+// The principled material's layer albedo E at cos_o (0 without a table).
+inline float principled_layer_albedo(const Material& m, float cos_o) {
+    return m.specular_albedo ? m.specular_albedo->at(cos_o, m.roughness) : 0.0f;
+}
+
+// The diffuse part's reflectance (Lambert) toward wo (cos_o), for every kind that has one.
+inline glm::vec3 diffuse_albedo(const Material& m, float cos_o = 1.0f) {
+    switch (m.kind) {
+        case MaterialKind::dielectric:
+        case MaterialKind::conductor:
+            return glm::vec3(0.0f);
+        case MaterialKind::principled:
+            return m.albedo *
+                   ((1.0f - m.metallic) * std::max(0.0f, 1.0f - principled_layer_albedo(m, cos_o)));
+        default:
+            return m.albedo;
+    }
 }
 
 // Is there a part that is not a delta (so that light sampling can reach it)?
 inline bool has_smooth_part(const Material& m) {
+    if (m.kind == MaterialKind::principled) return true;
     if (diffuse_albedo(m) != glm::vec3(0.0f)) return true;
     return (m.kind == MaterialKind::glossy ||
             (m.kind == MaterialKind::conductor && m.roughness > 0.0f));
 }
 
 // The specular part's weight for choosing between it and the diffuse part: the luminance of
-// its tint (a conductor: 1, it has no diffuse part).
-inline float specular_weight(const Material& m) {
+// its tint (a conductor: 1, it has no diffuse part; principled: its layer's albedo, blended to
+// the metal's).
+inline float specular_weight(const Material& m, float cos_o) {
     switch (m.kind) {
         case MaterialKind::mirror:
         case MaterialKind::glossy:
@@ -158,15 +221,18 @@ inline float specular_weight(const Material& m) {
         case MaterialKind::conductor:
         case MaterialKind::dielectric:
             return 1.0f;
+        case MaterialKind::principled:
+            return (1.0f - m.metallic) * principled_layer_albedo(m, cos_o) +
+                   m.metallic * std::max(0.05f, luminance(m.albedo));
         default:
             return 0.0f;
     }
 }
 
-// The probability of sampling the specular part (the rest: the diffuse part).
-inline float specular_probability(const Material& m) {
-    const float s = specular_weight(m);
-    const float d = luminance(diffuse_albedo(m));
+// The probability of sampling the specular part (the rest: the diffuse part) toward wo.
+inline float specular_probability(const Material& m, float cos_o) {
+    const float s = specular_weight(m, cos_o);
+    const float d = luminance(diffuse_albedo(m, cos_o));
     return s + d > 0.0f ? s / (s + d) : 0.0f;
 }
 
@@ -183,19 +249,22 @@ inline Eval evaluate(const Material& m, const glm::vec3& n, const glm::vec3& n_g
     const float cos_i = glm::dot(n, wi);
     const float cos_o = glm::dot(n, wo);
     if (cos_i <= 0.0f || cos_o <= 0.0f || glm::dot(n_g, wi) <= 0.0f) return e;
-    const float p_spec = specular_probability(m);
-    const glm::vec3 albedo = diffuse_albedo(m);
+    const float p_spec = specular_probability(m, cos_o);
+    const glm::vec3 albedo = diffuse_albedo(m, cos_o);
     if (albedo != glm::vec3(0.0f)) {
         e.f_cos += albedo * (cos_i / kPi);
         e.pdf += (1.0f - p_spec) * cos_i / kPi;
     }
     const bool rough_metal = m.kind == MaterialKind::conductor && m.roughness > 0.0f;
-    if (m.kind == MaterialKind::glossy || rough_metal) {
+    const bool principled = m.kind == MaterialKind::principled;
+    if (m.kind == MaterialKind::glossy || rough_metal || principled) {
         const float alpha = ggx_alpha(m);
         const glm::vec3 h = glm::normalize(wo + wi);
         const float cos_m = glm::dot(n, h);
         const float d = ggx_d(cos_m, alpha);
-        const glm::vec3 f = rough_metal ? conductor_fresnel(m, glm::dot(wo, h)) : m.tint;
+        const glm::vec3 f = rough_metal  ? conductor_fresnel(m, glm::dot(wo, h))
+                            : principled ? principled_fresnel(m, glm::dot(wo, h))
+                                         : m.tint;
         // f cos_i = F D G1(wo) G1(wi) / (4 cos_o)
         e.f_cos += f * (d * smith_g1(cos_o, alpha) * smith_g1(cos_i, alpha) / (4.0f * cos_o));
         e.pdf += p_spec * ggx_pdf(cos_o, cos_m, alpha);
@@ -239,7 +308,7 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
         return s;
     }
     if (cos_o <= 0.0f) return s;
-    const float p_spec = specular_probability(m);
+    const float p_spec = specular_probability(m, cos_o);
     const bool choose_specular = u_lobe < p_spec;
     if (!choose_specular) {  // cosine-weighted hemisphere about n
         const float r = std::sqrt(u0);
@@ -265,7 +334,7 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
         if (glm::dot(n_g, s.wi) <= 0.0f) s.weight = glm::vec3(0.0f);
         return s;
     }
-    // glossy or rough metal: GGX
+    // glossy, rough metal, principled: GGX
     glm::vec3 t, b;
     basis(n, t, b);
     const glm::vec3 wo_local(glm::dot(wo, t), glm::dot(wo, b), cos_o);

@@ -168,10 +168,27 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
 
 }  // namespace
 
+void attach_albedo_tables(std::vector<Material>& materials,
+                          std::vector<std::shared_ptr<const SpecularAlbedoTable>>& tables) {
+    for (Material& m : materials) {
+        if (m.kind != MaterialKind::principled) continue;
+        const SpecularAlbedoTable* table = nullptr;
+        for (const auto& t : tables)
+            if (t->ior == m.ior) table = t.get();
+        if (!table) {
+            tables.push_back(std::make_shared<const SpecularAlbedoTable>(
+                bsdf::make_specular_albedo_table(m.ior)));
+            table = tables.back().get();
+        }
+        m.specular_albedo = table;
+    }
+}
+
 Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
     Integrator in;
     in.geometry = &geometry;
     in.materials = scene.materials;
+    attach_albedo_tables(in.materials, in.albedo_tables);
     in.max_depth = scene.render.max_depth;
     in.path = scene.render.integrator == IntegratorKind::path;
     for (const Light& light : scene.lights) {
@@ -302,6 +319,32 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
             if (throughput == glm::vec3(0.0f)) return result;
             o = s.p + (bs.transmitted ? -s.n_geometric : s.n_geometric) * ray_offset(s.p);
             d = glm::normalize(bs.wi);
+            ++rays;
+            hit = intersect(in, o, d);
+            continue;
+        }
+        if (m.kind == MaterialKind::principled) {  // direct light on the base, one GGX ray
+            glm::vec3 n = s.n_shading;
+            if (glm::dot(n, -d) <= 0.0f) n = s.n_geometric;
+            const glm::vec3 base = bsdf::diffuse_albedo(m, glm::dot(n, -d));
+            if (base != glm::vec3(0.0f))
+                result += throughput * base *
+                          (direct_light<kMedia>(in, s.p, s.n_shading, s.n_geometric, samples, dim,
+                                                bounce, rays) /
+                           kPi);
+            if (bounce >= in.max_depth) return result;
+            glm::vec3 t, b;
+            basis(n, t, b);
+            const glm::vec3 wo(glm::dot(-d, t), glm::dot(-d, b), glm::dot(-d, n));
+            glm::vec3 wi_local, m_local;
+            const float g1 = bsdf::sample_ggx(wo, bsdf::ggx_alpha(m), samples.uniform(dim),
+                                              samples.uniform(dim + 1), wi_local, m_local);
+            if (g1 == 0.0f) return result;
+            throughput *= bsdf::principled_fresnel(m, glm::dot(wo, m_local)) * g1;
+            const glm::vec3 wi = wi_local.x * t + wi_local.y * b + wi_local.z * n;
+            if (glm::dot(wi, s.n_geometric) <= 0.0f) return result;
+            o = s.p + s.n_geometric * ray_offset(s.p);
+            d = glm::normalize(wi);
             ++rays;
             hit = intersect(in, o, d);
             continue;

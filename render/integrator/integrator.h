@@ -34,6 +34,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include <embree3/rtcore.h>
@@ -103,6 +104,8 @@ struct Integrator {
     std::atomic<std::uint64_t>* untraceable_rays = nullptr;
     // path: the emissive shapes, sampled as area lights (emitters.h); empty under whitted
     EmitterSet emitters;
+    // the principled materials' layer albedo tables, one per index (materials point into them)
+    std::vector<std::shared_ptr<const SpecularAlbedoTable>> albedo_tables;
 };
 
 // Embree asserts, and the process aborts, on a ray with a NaN or a coordinate beyond its
@@ -120,6 +123,11 @@ inline void count_untraceable(const Integrator& in) {
 }
 
 Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry);
+
+// Points every principled material at its layer's albedo table (bsdf.h), made once per index
+// into `tables`.
+void attach_albedo_tables(std::vector<Material>& materials,
+                          std::vector<std::shared_ptr<const SpecularAlbedoTable>>& tables);
 
 // The first hit of a ray as Embree reports it (geom_id == RTC_INVALID_GEOMETRY_ID: a miss).
 struct RayHit {

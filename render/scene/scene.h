@@ -19,16 +19,19 @@
 
 namespace lensbake::render {
 
-enum class MaterialKind { diffuse, mirror, glossy, emissive, dielectric, conductor };
+enum class MaterialKind { diffuse, mirror, glossy, emissive, dielectric, conductor, principled };
 
-inline constexpr config::NameTable<MaterialKind, 6> kMaterialKindNames{{
+inline constexpr config::NameTable<MaterialKind, 7> kMaterialKindNames{{
     {MaterialKind::diffuse, "diffuse"},
     {MaterialKind::mirror, "mirror"},
     {MaterialKind::glossy, "glossy"},
     {MaterialKind::emissive, "emissive"},
     {MaterialKind::dielectric, "dielectric"},
     {MaterialKind::conductor, "conductor"},
+    {MaterialKind::principled, "principled"},
 }};
+
+struct SpecularAlbedoTable;  // render/integrator/bsdf.h
 
 // One flat struct for every kind: the integrator reads it per hit without a visit
 // (render/integrator/bsdf.h says what each kind does with light).
@@ -44,6 +47,12 @@ struct Material {
     float ior = 1.5f;          // dielectric: index of refraction inside (outside: 1)
     glm::vec3 eta{0.0f}, k{0.0f};    // conductor: complex index eta + i k per channel
     bool conductor_schlick = false;  // conductor: Schlick's Fresnel from tint, not eta and k
+    // principled (glTF's metallic-roughness): base colour in albedo, roughness, ior (of the
+    // dielectric specular layer), and how metallic it is
+    float metallic = 0.0f;
+    // principled: the directional albedo of its specular layer (set by the integrator, which
+    // owns the table; null in a scene as read)
+    const SpecularAlbedoTable* specular_albedo = nullptr;
     bool specular() const { return kind == MaterialKind::mirror || kind == MaterialKind::glossy; }
 };
 

@@ -92,6 +92,12 @@ struct Reader {
                 case MaterialKind::conductor:
                     read_conductor(f, m);
                     break;
+                case MaterialKind::principled:
+                    m.albedo = to_float(f.color("base_color", glm::dvec3(0.8), 1.0));
+                    m.metallic = static_cast<float>(f.fraction("metallic", 0.0));
+                    m.roughness = static_cast<float>(f.fraction("roughness", 0.5));
+                    m.ior = static_cast<float>(f.number_in("ior", 1.5, kIndexOfRefraction));
+                    break;
             }
             if (m.specular() && f.ok()) {
                 const glm::vec3 sum = m.albedo + m.tint;
