@@ -566,3 +566,46 @@ TEST_CASE("scene file: spot and distant lights", "[render][path]") {
     CHECK_THAT(error_of(head + R"({"type": "distant", "direction": [0, 1, 0]}]})"),
                Contains("lights[0].irradiance"));
 }
+
+TEST_CASE("path tracing converges as 1 / spp on the Cornell box", "[render][path]") {
+    // scenes/cornell-box.json at 32 x 32, its glass sphere made diffuse (caustics through glass are
+    // found only by BSDF samples that hit the small light: their rare, bright samples make a few
+    // renders' relMSE a poor estimate of its expectation; docs/BENCHMARKS.md shows both). relMSE
+    // against an 8192-spp render with another seed, averaged over three seeds, at 16 .. 256 spp:
+    // the log-log slope of an unbiased estimator with finite variance is -1.
+    auto loaded = load_scene("scenes/cornell-box.json");
+    REQUIRE(loaded);
+    Scene scene = std::move(*loaded);
+    for (Material& m : scene.materials)
+        if (m.kind == MaterialKind::dielectric) {
+            m.kind = MaterialKind::diffuse;
+            m.albedo = glm::vec3(0.73f);
+        }
+    scene.film.width = scene.film.height = 32;
+    scene.film.spp = 8192;
+    scene.film.seed = 1;
+    const image::Image reference = render_scene(scene).image;
+    std::vector<double> xs, ys;
+    for (const int spp : {16, 32, 64, 128, 256}) {
+        double sum = 0.0;
+        for (const std::uint64_t seed : {0, 2, 3}) {
+            scene.film.spp = spp;
+            scene.film.seed = seed;
+            const auto e = image::relmse(render_scene(scene).image, reference);
+            REQUIRE(e);
+            sum += *e;
+        }
+        xs.push_back(std::log(spp));
+        ys.push_back(std::log(sum / 3.0));
+    }
+    const auto n = static_cast<double>(xs.size());
+    double mx = 0, my = 0;
+    for (std::size_t i = 0; i < xs.size(); ++i) mx += xs[i] / n, my += ys[i] / n;
+    double sxy = 0, sxx = 0;
+    for (std::size_t i = 0; i < xs.size(); ++i)
+        sxy += (xs[i] - mx) * (ys[i] - my), sxx += (xs[i] - mx) * (xs[i] - mx);
+    const double slope = sxy / sxx;
+    CAPTURE(slope, std::exp(ys.front()), std::exp(ys.back()));
+    CHECK(slope < -0.85);
+    CHECK(slope > -1.15);
+}
