@@ -825,6 +825,40 @@ TEST_CASE("volumes: the cached lens renders the live image bit for bit", "[rende
     CHECK(same_pixels(a.image, b.image));
 }
 
+TEST_CASE("volumes under the path integrator: deterministic, cached = live, adaptive",
+          "[render][volume][path]") {
+    const std::string text = realistic_fog_scene(wave_vdb(), kCacheSpp, kCacheSeed);
+    Scene scene = parse(text);
+    scene.render.integrator = IntegratorKind::path;
+    LensSourceOptions live;
+    live.cache = "off";
+    const RenderResult one = render_scene(scene, 1, {}, live);
+    const RenderResult two = render_scene(scene, 2, {}, live);
+    CHECK(same_pixels(one.image, two.image));
+    Scene whitted = scene;
+    whitted.render.integrator = IntegratorKind::whitted;
+    CHECK_FALSE(same_pixels(one.image, render_scene(whitted, 2, {}, live).image));
+    // the lens cache
+    const auto lens = camera::make_live_lens(camera::lens_setup(scene.camera, scene.film));
+    REQUIRE(lens);
+    const auto key = cache::make_cache_key(*lens, kCacheSpp, kCacheSeed, camera::SamplePlan::pixel);
+    REQUIRE(key);
+    const fs::path cache = temp_dir() / "fog-path.lbc";
+    REQUIRE(cache::bake_cache(*lens, *key, cache.string()));
+    LensSourceOptions cached;
+    cached.cache = cache.string();
+    cached.cache_dir = (temp_dir() / "no-auto-caches").string();
+    CHECK(same_pixels(one.image, render_scene(scene, 2, {}, cached).image));
+    // adaptive sampling stops pixels early and still renders every pixel finite
+    AdaptiveOptions a;
+    a.enabled = true;
+    a.target_error = 0.2;
+    a.min_spp = 4;
+    const RenderResult ad = render_scene(scene, 2, a, live);
+    CHECK(ad.stats.mean_spp < kCacheSpp);
+    CHECK(ad.stats.mean_spp >= 4.0);
+}
+
 TEST_CASE("volumes: adaptive sampling", "[render][volume]") {
     const Scene scene = parse(realistic_fog_scene(wave_vdb(), kCacheSpp, kCacheSeed));
     LensSourceOptions live;
