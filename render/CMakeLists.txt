@@ -64,3 +64,17 @@ add_custom_command(OUTPUT ${LENSBAKE_VOLUME_FILES}
                    COMMENT "Generating the scenes' volumes in scenes/volumes/")
 add_custom_target(volumes ALL DEPENDS ${LENSBAKE_VOLUME_FILES})
 add_dependencies(render volumes)
+
+# The scenes' textures and environment maps (tools/make_textures.cpp), the same way: into
+# scenes/textures/ (git-ignored).
+add_executable(make_textures ${CMAKE_SOURCE_DIR}/tools/make_textures.cpp)
+target_link_libraries(make_textures PRIVATE lensbake_common)
+set(LENSBAKE_TEXTURE_DIR ${CMAKE_SOURCE_DIR}/scenes/textures)
+set(LENSBAKE_TEXTURE_FILES ${LENSBAKE_TEXTURE_DIR}/city-night.exr ${LENSBAKE_TEXTURE_DIR}/wood.png
+    ${LENSBAKE_TEXTURE_DIR}/checker.png ${LENSBAKE_TEXTURE_DIR}/tiles-normal.png)
+add_custom_command(OUTPUT ${LENSBAKE_TEXTURE_FILES}
+                   COMMAND make_textures ${LENSBAKE_TEXTURE_DIR}
+                   DEPENDS make_textures
+                   COMMENT "Generating the scenes' textures in scenes/textures/")
+add_custom_target(textures ALL DEPENDS ${LENSBAKE_TEXTURE_FILES})
+add_dependencies(render textures)
