@@ -2,8 +2,8 @@
 
 #include <catch2/catch.hpp>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <cstdint>
 #include <cstring>
@@ -24,6 +24,7 @@
 #include "common/image/image_io.h"
 #include "common/image/metrics.h"
 #include "common/image/srgb.h"
+#include "tests/png_files.h"
 
 namespace fs = std::filesystem;
 using namespace lensbake::image;
@@ -348,14 +349,15 @@ TEST_CASE("pfm: truncated and corrupt files fail cleanly", "[image][pfm]") {
 
 TEST_CASE("read_image: missing file and unsupported extensions", "[image]") {
     TempDir dir;
-    for (const char* name : {"missing.pfm", "missing.exr"}) {
+    for (const char* name : {"missing.pfm", "missing.exr", "missing.png"}) {
         const auto r = read_image(dir.file(name));
         REQUIRE_FALSE(r.has_value());
         CHECK_THAT(r.error(), Catch::Contains(name) && Catch::Contains("No such file"));
     }
-    const auto png = read_image(dir.file("a.png"));
-    REQUIRE_FALSE(png.has_value());
-    CHECK_THAT(png.error(), Catch::Contains(".exr") && Catch::Contains(".pfm"));
+    const auto jpg = read_image(dir.file("a.jpg"));
+    REQUIRE_FALSE(jpg.has_value());
+    CHECK_THAT(jpg.error(),
+               Catch::Contains(".exr") && Catch::Contains(".pfm") && Catch::Contains(".png"));
 }
 
 // --- EXR --------------------------------------------------------------------------------------
@@ -495,6 +497,160 @@ TEST_CASE("png: exposure in stops scales by 2^stops before encoding", "[image][p
     WriteOptions bad;
     bad.exposure_stops = std::numeric_limits<float>::quiet_NaN();
     CHECK_FALSE(write_image(dir.file("nan.png"), im, bad).has_value());
+}
+
+TEST_CASE("png: read_image decodes what write_image encoded, to within 8-bit steps",
+          "[image][png]") {
+    TempDir dir;
+    Image im = make_image(5, 3);
+    for (int y = 0; y < 3; ++y)
+        for (int x = 0; x < 5; ++x)
+            im.at(x, y) = {0.1f * static_cast<float>(x) + 0.01f, 0.3f * static_cast<float>(y),
+                           x == y ? 1.0f : 0.002f};
+    const std::string path = dir.file("round.png");
+    REQUIRE(write_image(path, im).has_value());
+    const auto back = read_image(path);
+    REQUIRE(back.has_value());
+    REQUIRE(back->width == 5);
+    REQUIRE(back->height == 3);
+    for (int y = 0; y < 3; ++y)
+        for (int x = 0; x < 5; ++x)
+            for (int c = 0; c < 3; ++c) {
+                // exactly the decoded 8-bit code: the sRGB EOTF of round(255 * encode(v)) / 255
+                const float v = im.at(x, y)[c];
+                const float code = static_cast<float>(linear_to_srgb8(v));
+                CHECK(back->at(x, y)[c] == Approx(srgb_to_linear(code / 255.0f)).epsilon(1e-6));
+                CHECK(back->at(x, y)[c] == Approx(v).margin(0.01));
+            }
+}
+
+TEST_CASE("png: read_png gives the stored samples of every colour type and depth", "[image][png]") {
+    TempDir dir;
+    using lensbake::testing::png_spec;
+    using lensbake::testing::PngSpec;
+    struct Case {
+        const char* name;
+        PngSpec spec;
+        int channels;
+        std::vector<std::uint16_t> expected;  // 16-bit samples
+    };
+    std::vector<Case> cases;
+    cases.push_back({"grey8", png_spec(2, 1, PNG_COLOR_TYPE_GRAY, 8, {0, 200}), 1, {0, 200 * 257}});
+    cases.push_back({"grey16", png_spec(2, 1, PNG_COLOR_TYPE_GRAY, 16, {1, 65535}), 1, {1, 65535}});
+    cases.push_back(
+        {"grey1", png_spec(3, 1, PNG_COLOR_TYPE_GRAY, 1, {1, 0, 1}), 1, {65535, 0, 65535}});
+    cases.push_back(
+        {"grey4", png_spec(2, 1, PNG_COLOR_TYPE_GRAY, 4, {15, 5}), 1, {65535, 5 * 17 * 257}});
+    cases.push_back({"grey-alpha8",
+                     png_spec(1, 1, PNG_COLOR_TYPE_GRAY_ALPHA, 8, {10, 20}),
+                     2,
+                     {10 * 257, 20 * 257}});
+    cases.push_back({"rgb16",
+                     png_spec(1, 1, PNG_COLOR_TYPE_RGB, 16, {1000, 2000, 3000}),
+                     3,
+                     {1000, 2000, 3000}});
+    cases.push_back({"rgba8",
+                     png_spec(1, 1, PNG_COLOR_TYPE_RGB_ALPHA, 8, {1, 2, 3, 4}),
+                     4,
+                     {257, 514, 771, 1028}});
+    cases.push_back({"palette",
+                     png_spec(2, 1, PNG_COLOR_TYPE_PALETTE, 8, {1, 0}, {{9, 8, 7}, {1, 2, 3}}),
+                     3,
+                     {257, 514, 771, 9 * 257, 8 * 257, 7 * 257}});
+    cases.push_back(
+        {"palette2-trns",
+         png_spec(2, 1, PNG_COLOR_TYPE_PALETTE, 2, {0, 1}, {{9, 8, 7}, {1, 2, 3}}, {128}),
+         4,
+         {9 * 257, 8 * 257, 7 * 257, 128 * 257, 257, 514, 771, 65535}});
+    for (const Case& c : cases) {
+        CAPTURE(c.name);
+        const std::string path = dir.file(std::string(c.name) + ".png");
+        REQUIRE(lensbake::testing::write_png_samples(path, c.spec).empty());
+        const auto png = read_png(path);
+        REQUIRE(png.has_value());
+        CHECK(png->width == c.spec.width);
+        CHECK(png->height == c.spec.height);
+        CHECK(png->channels == c.channels);
+        CHECK(png->file_bit_depth == c.spec.bit_depth);
+        CHECK(png->samples == c.expected);
+    }
+}
+
+TEST_CASE("png: an interlaced file reads as the plain one", "[image][png]") {
+    TempDir dir;
+    lensbake::testing::PngSpec spec =
+        lensbake::testing::png_spec(13, 7, PNG_COLOR_TYPE_RGB, 16, {});
+    for (int i = 0; i < 13 * 7 * 3; ++i)
+        spec.samples.push_back(static_cast<std::uint16_t>((i * 7919) % 65536));
+    REQUIRE(lensbake::testing::write_png_samples(dir.file("plain.png"), spec).empty());
+    spec.interlaced = true;
+    REQUIRE(lensbake::testing::write_png_samples(dir.file("adam7.png"), spec).empty());
+    const auto plain = read_png(dir.file("plain.png"));
+    const auto adam7 = read_png(dir.file("adam7.png"));
+    REQUIRE(plain.has_value());
+    REQUIRE(adam7.has_value());
+    CHECK(plain->samples == spec.samples);
+    CHECK(adam7->samples == spec.samples);
+}
+
+TEST_CASE("png: bad files are errors naming the file, never a crash", "[image][png]") {
+    TempDir dir;
+    using namespace lensbake::testing;
+    const auto error_of = [&](const std::string& name, const std::vector<std::uint8_t>& bytes) {
+        const std::string path = dir.file(name);
+        write_bytes(path, bytes);
+        const auto png = read_png(path);
+        const auto rgb = read_image(path);
+        CHECK_FALSE(rgb.has_value());
+        return png ? std::string("(read)") : png.error();
+    };
+    PngSpec good = png_spec(16, 16, PNG_COLOR_TYPE_RGB, 8, {});
+    for (int i = 0; i < 16 * 16 * 3; ++i)
+        good.samples.push_back(static_cast<std::uint16_t>((i * 7919) % 251));
+    REQUIRE(write_png_samples(dir.file("good.png"), good).empty());
+    const std::vector<unsigned char> bytes = read_bytes(dir.file("good.png"));
+
+    CHECK_THAT(error_of("empty.png", {}),
+               Catch::Contains("empty.png: not a PNG file (it is empty)"));
+    CHECK_THAT(error_of("text.png", {'h', 'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd'}),
+               Catch::Contains("text.png: not a PNG file (no PNG signature)"));
+    CHECK_THAT(error_of("short.png", {0x89, 'P', 'N'}), Catch::Contains("short.png: not a PNG"));
+    // cut anywhere after the signature: inside IHDR, inside the image data, before IEND
+    for (const std::size_t keep :
+         {std::size_t{8}, std::size_t{20}, bytes.size() / 2, bytes.size() - 13, bytes.size() - 1}) {
+        CAPTURE(keep);
+        const std::string e =
+            error_of("cut.png", std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + keep));
+        CHECK_THAT(e, Catch::Contains("cut.png: ") &&
+                          (Catch::Contains("truncated") || Catch::Contains("cannot read PNG")));
+    }
+    // a flipped bit in the image data: its CRC no longer matches
+    std::vector<std::uint8_t> flipped(bytes.begin(), bytes.end());
+    flipped[bytes.size() / 2] ^= 0x10;
+    CHECK_THAT(error_of("flipped.png", flipped), Catch::Contains("flipped.png: cannot read PNG"));
+
+    const auto crafted = [](std::uint32_t w, std::uint32_t h) {
+        std::vector<std::uint8_t> f = png_signature();
+        png_chunk(f, "IHDR", ihdr(w, h));
+        png_chunk(f, "IDAT", {0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01});
+        png_chunk(f, "IEND", {});
+        return f;
+    };
+    CHECK_THAT(error_of("zero.png", crafted(0, 10)),
+               Catch::Contains("zero.png: cannot read PNG") && Catch::Contains("width"));
+    // more pixels than kMaxReadPixels: refused before the pixels are allocated
+    CHECK_THAT(error_of("huge.png", crafted(20000, 20000)),
+               Catch::Contains("huge.png: PNG of 20000x20000 pixels: more than the 268435456"));
+    // within the limit, but a few bytes cannot hold 16000 x 16000 pixels
+    CHECK_THAT(error_of("bomb.png", crafted(16000, 16000)),
+               Catch::Contains("bomb.png: truncated: a 16000x16000 PNG needs at least"));
+    // a plausible size and too little data: libpng finds the stream short
+    CHECK_THAT(error_of("small.png", crafted(40, 40)),
+               Catch::Contains("small.png: cannot read PNG"));
+
+    const auto dir_error = read_png(dir.path.string());
+    REQUIRE_FALSE(dir_error.has_value());
+    CHECK_THAT(dir_error.error(), Catch::Contains("not a regular file (a directory)"));
 }
 
 TEST_CASE("srgb: encode and decode are inverse", "[image][png]") {

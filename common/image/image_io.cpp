@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
@@ -16,6 +17,7 @@
 #include <system_error>
 #include <vector>
 
+#include <sys/stat.h>
 #include <sys/types.h>
 #include <unistd.h>
 
@@ -31,6 +33,7 @@
 #include <half.h>
 #include <png.h>
 
+#include "common/config/input_file.h"
 #include "common/image/srgb.h"
 
 namespace lensbake::image {
@@ -41,9 +44,6 @@ using Status = tl::expected<void, std::string>;
 
 // The EXR slices and PFM rows address pixels as packed float triples.
 static_assert(sizeof(glm::vec3) == 3 * sizeof(float));
-
-// An EXR header claiming more pixels than this is treated as corrupt rather than allocated.
-constexpr std::int64_t kMaxExrPixels = std::int64_t{1} << 28;
 
 enum class Format { exr, pfm, png };
 
@@ -337,7 +337,7 @@ tl::expected<Image, std::string> read_exr(const std::string& path) {
         const Imath::Box2i window = file.header().dataWindow();
         const std::int64_t w = std::int64_t{window.max.x} - window.min.x + 1;
         const std::int64_t h = std::int64_t{window.max.y} - window.min.y + 1;
-        if (w <= 0 || h <= 0 || w * h > kMaxExrPixels)
+        if (w <= 0 || h <= 0 || w * h > kMaxReadPixels)
             return fail(path,
                         fmt::format("EXR data window {}x{} is empty or implausibly large", w, h));
 
@@ -398,7 +398,149 @@ Status write_png(const std::string& file, const std::string& path, const Image& 
     return {};
 }
 
+// --- PNG reading ----------------------------------------------------------------------------
+// libpng reports errors by longjmp to a setjmp in its caller. Only the two functions that call
+// setjmp (png_begin_read, png_finish_read) are jumped to, and they and every frame a longjmp
+// leaves (libpng's own C code) hold nothing with a destructor: the C++ objects (the pixel
+// buffer, the row pointers, the guard that destroys libpng's structs) live in read_png, which
+// calls them and which no longjmp crosses.
+
+struct PngReadState {
+    png_structp png = nullptr;
+    png_infop info = nullptr;
+    std::FILE* file = nullptr;
+    char message[256] = {};  // libpng's error, or ours ("truncated ...")
+    char warning[256] = {};  // its last warning: "Invalid IHDR data" comes after the reason
+};
+
+[[noreturn]] void png_on_error(png_structp png, png_const_charp message) {
+    auto* state = static_cast<PngReadState*>(png_get_error_ptr(png));
+    std::snprintf(state->message, sizeof state->message, "%s", message ? message : "error");
+    png_longjmp(png, 1);
+}
+
+// Not printed (a known-incorrect iCCP profile is common and harmless); kept for the error.
+void png_on_warning(png_structp png, png_const_charp message) {
+    auto* state = static_cast<PngReadState*>(png_get_error_ptr(png));
+    std::snprintf(state->warning, sizeof state->warning, "%s", message ? message : "");
+}
+
+std::string png_error_text(const PngReadState& s) {
+    return s.warning[0]
+               ? fmt::format("cannot read PNG: {} (after the warning: {})", s.message, s.warning)
+               : fmt::format("cannot read PNG: {}", s.message);
+}
+
+void png_read_from_file(png_structp png, png_bytep data, png_size_t length) {
+    auto* state = static_cast<PngReadState*>(png_get_io_ptr(png));
+    if (std::fread(data, 1, length, state->file) != length)
+        png_error(png, std::ferror(state->file) ? "read error" : "truncated: the file ends early");
+}
+
+struct PngHeader {
+    png_uint_32 width = 0, height = 0;
+    int file_bit_depth = 0, colour_type = 0, channels = 0;
+};
+
+// Reads the chunks up to the image data and sets up the transformations to 16-bit samples.
+bool png_begin_read(PngReadState& s, PngHeader& h) {
+    if (setjmp(png_jmpbuf(s.png))) return false;
+    png_set_read_fn(s.png, &s, png_read_from_file);
+    png_set_sig_bytes(s.png, 8);
+    png_read_info(s.png, s.info);
+    int interlace = 0;
+    png_get_IHDR(s.png, s.info, &h.width, &h.height, &h.file_bit_depth, &h.colour_type, &interlace,
+                 nullptr, nullptr);
+    // palette -> RGB, grey of 1, 2 or 4 bits -> 8, a tRNS chunk -> an alpha channel; then every
+    // sample to 16 bits (c -> c * 257), in the machine's byte order
+    png_set_expand(s.png);
+    png_set_expand_16(s.png);
+    if (std::endian::native == std::endian::little) png_set_swap(s.png);
+    png_set_interlace_handling(s.png);
+    png_read_update_info(s.png, s.info);
+    h.channels = png_get_channels(s.png, s.info);
+    return true;
+}
+
+bool png_finish_read(PngReadState& s, png_bytepp rows) {
+    if (setjmp(png_jmpbuf(s.png))) return false;
+    png_read_image(s.png, rows);
+    png_read_end(s.png, nullptr);  // the chunks after the image data, up to IEND
+    return true;
+}
+
+tl::expected<PngSamples, std::string> read_png_file(const std::string& path) {
+    const auto fd = config::open_regular_file(path, "PNG file");
+    if (!fd) return tl::unexpected(fd.error());
+    struct stat st {};
+    const std::uint64_t file_bytes =
+        ::fstat(*fd, &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+    std::FILE* file = ::fdopen(*fd, "rb");
+    if (!file) {
+        const int err = errno;
+        ::close(*fd);
+        return fail(path, "cannot open: " + errno_text(err));
+    }
+    PngReadState state;
+    state.file = file;
+    struct Guard {  // destroys what libpng allocated, and closes the file
+        PngReadState& s;
+        ~Guard() {
+            if (s.png) png_destroy_read_struct(&s.png, s.info ? &s.info : nullptr, nullptr);
+            std::fclose(s.file);
+        }
+    } guard{state};
+
+    png_byte signature[8] = {};
+    const std::size_t got = std::fread(signature, 1, sizeof signature, file);
+    if (got == 0) return fail(path, "not a PNG file (it is empty)");
+    if (got < sizeof signature || png_sig_cmp(signature, 0, sizeof signature) != 0)
+        return fail(path, "not a PNG file (no PNG signature)");
+
+    state.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &state, png_on_error, png_on_warning);
+    if (state.png) state.info = png_create_info_struct(state.png);
+    if (!state.png || !state.info) return fail(path, "cannot read PNG: out of memory");
+
+    PngHeader h;
+    if (!png_begin_read(state, h)) return fail(path, png_error_text(state));
+    const std::uint64_t pixels = std::uint64_t{h.width} * h.height;
+    if (pixels > static_cast<std::uint64_t>(kMaxReadPixels))
+        return fail(path, fmt::format("PNG of {}x{} pixels: more than the {} pixels (2^28) an "
+                                      "image may have",
+                                      h.width, h.height, kMaxReadPixels));
+    // Deflate compresses by at most 1032:1, so a file far smaller than its filtered rows over
+    // 1032 is cut short: refused before the pixels are allocated.
+    const int file_channels = h.colour_type == PNG_COLOR_TYPE_PALETTE      ? 1
+                              : h.colour_type == PNG_COLOR_TYPE_GRAY       ? 1
+                              : h.colour_type == PNG_COLOR_TYPE_GRAY_ALPHA ? 2
+                              : h.colour_type == PNG_COLOR_TYPE_RGB        ? 3
+                                                                           : 4;
+    const std::uint64_t row_bytes =
+        (std::uint64_t{h.width} * file_channels * h.file_bit_depth + 7) / 8 + 1;
+    if (file_bytes > 0 && row_bytes * h.height / 1032 > file_bytes)
+        return fail(path, fmt::format("truncated: a {}x{} PNG needs at least {} bytes of "
+                                      "compressed data, the file has {}",
+                                      h.width, h.height, row_bytes * h.height / 1032, file_bytes));
+
+    PngSamples out;
+    out.width = static_cast<int>(h.width);
+    out.height = static_cast<int>(h.height);
+    out.channels = h.channels;
+    out.file_bit_depth = h.file_bit_depth;
+    const std::size_t row_samples = static_cast<std::size_t>(h.width) * h.channels;
+    out.samples.resize(row_samples * h.height);
+    std::vector<png_bytep> rows(h.height);
+    for (png_uint_32 y = 0; y < h.height; ++y)
+        rows[y] = reinterpret_cast<png_bytep>(out.samples.data() + y * row_samples);
+    if (!png_finish_read(state, rows.data())) return fail(path, png_error_text(state));
+    return out;
+}
+
 }  // namespace
+
+tl::expected<PngSamples, std::string> read_png(const std::string& path) {
+    return read_png_file(path);
+}
 
 tl::expected<void, std::string> write_image(const std::string& path, const Image& image,
                                             const WriteOptions& options) {
@@ -426,11 +568,34 @@ tl::expected<void, std::string> write_image(const std::string& path, const Image
 
 tl::expected<Image, std::string> read_image(const std::string& path) {
     const std::optional<Format> format = format_of(path);
-    if (!format || *format == Format::png)
+    if (!format)
         return fail(path, fmt::format("cannot read images with extension {} (read_image "
-                                      "supports: .exr, .pfm)",
+                                      "supports: .exr, .pfm, .png)",
                                       extension_of(path)));
-    return *format == Format::exr ? read_exr(path) : read_pfm(path);
+    switch (*format) {
+        case Format::exr:
+            return read_exr(path);
+        case Format::pfm:
+            return read_pfm(path);
+        case Format::png: {
+            auto png = read_png_file(path);
+            if (!png) return tl::unexpected(png.error());
+            // the sRGB EOTF on every colour sample; grey becomes grey RGB, alpha is dropped
+            std::vector<float> decode(65536);
+            for (std::size_t c = 0; c < decode.size(); ++c)
+                decode[c] = srgb_to_linear(static_cast<float>(static_cast<double>(c) / 65535.0));
+            Image im = make_image(png->width, png->height);
+            const std::size_t n = static_cast<std::size_t>(png->channels);
+            const bool grey = png->channels <= 2;
+            for (std::size_t i = 0; i < im.pixels.size(); ++i) {
+                const std::uint16_t* s = png->samples.data() + i * n;
+                im.pixels[i] = grey ? glm::vec3(decode[s[0]])
+                                    : glm::vec3(decode[s[0]], decode[s[1]], decode[s[2]]);
+            }
+            return im;
+        }
+    }
+    return fail(path, "unhandled image format");  // unreachable: the switch is complete
 }
 
 }  // namespace lensbake::image
