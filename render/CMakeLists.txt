@@ -3,6 +3,7 @@
 #   camera/      the scene's camera: pinhole, thin lens, a real lens live or from a cache
 #   frame/       the frame loop: tiles, adaptive sampling, progress
 #   integrator/  surface light transport and light sampling
+#   texture/     image textures (PNG, EXR), the texture cache, environment maps
 #   volume/      media, grids (OpenVDB in a module of its own), the volume integrator
 #   bench/       `render bench`: run time against error (library lensbake_render_bench)
 # The core library lensbake_render is every folder but bench/; the tests link it
@@ -22,7 +23,7 @@ target_link_libraries(OpenVDB::openvdb INTERFACE TBB::tbb ${OPENVDB_IMATH_LIBRAR
 file(GLOB LENSBAKE_RENDER_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/scene/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/camera/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/frame/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/integrator/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/volume/*.cpp)
+     ${CMAKE_CURRENT_SOURCE_DIR}/volume/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/texture/*.cpp)
 list(REMOVE_ITEM LENSBAKE_RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/volume/grid_openvdb.cpp)
 add_library(lensbake_render STATIC ${LENSBAKE_RENDER_SOURCES})
 target_link_libraries(lensbake_render PUBLIC lensbake_common embree

@@ -11,6 +11,8 @@
 // | mesh (OBJ)    | 1 GiB     | config::kMaxMeshFileBytes         | docs/scene-format.md     |
 // | aperture mask | 64 MiB    | optics::kMaxMaskFileBytes         | docs/lens-format.md      |
 // | volume (VDB)  | 16 GiB    | config::kMaxVolumeFileBytes       | docs/scene-format.md     |
+// | texture (EXR, | 4 GiB     | config::kMaxTextureFileBytes      | render/texture/          |
+// | PFM)          |           | (a PNG: its pixel count)          | image_texture.h          |
 // | lens cache    | any size  | (read in chunks, on demand)       | docs/cache-format.md     |
 //
 // Errors: "path: cannot open the lens file: No such file or directory", "path: not a regular
@@ -27,6 +29,7 @@ namespace lensbake::config {
 inline constexpr std::uint64_t kMaxSceneFileBytes = std::uint64_t{64} << 20;
 inline constexpr std::uint64_t kMaxMeshFileBytes = std::uint64_t{1} << 30;
 inline constexpr std::uint64_t kMaxVolumeFileBytes = std::uint64_t{16} << 30;
+inline constexpr std::uint64_t kMaxTextureFileBytes = std::uint64_t{4} << 30;
 
 // A size for messages: "64 MiB", "1 GiB", "512 bytes".
 std::string byte_size_text(std::uint64_t bytes);

@@ -1,0 +1,41 @@
+#include "render/texture/texture_cache.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <system_error>
+
+namespace lensbake::render {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string key_path(const std::string& path) {
+    std::error_code ec;
+    const fs::path canonical = fs::weakly_canonical(fs::absolute(path, ec), ec);
+    return ec ? path : canonical.string();
+}
+
+bool always_linear(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return ext == ".exr" || ext == ".pfm";
+}
+
+}  // namespace
+
+tl::expected<std::shared_ptr<const ImageTexture>, std::string> TextureCache::load(
+    const std::string& path, TextureDecoding decoding) {
+    if (always_linear(path)) decoding = TextureDecoding::linear;
+    const auto key = std::make_pair(key_path(path), decoding);
+    if (const auto it = textures_.find(key); it != textures_.end()) return it->second;
+    auto texture = load_image_texture(path, decoding);
+    if (!texture) return tl::unexpected(texture.error());
+    auto shared = std::make_shared<const ImageTexture>(std::move(*texture));
+    textures_.emplace(key, shared);
+    return shared;
+}
+
+}  // namespace lensbake::render

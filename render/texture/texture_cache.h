@@ -1,0 +1,39 @@
+#pragma once
+// The textures of a scene, each read once: every material that names the same image file with
+// the same decoding shares one ImageTexture. The scene reader loads through it while it reads
+// the scene (one thread; the cache is not thread-safe); rendering only reads the textures.
+//
+// Keys: the path made absolute and canonical where it exists (std::filesystem::
+// weakly_canonical: "a/../t.png", "./t.png" and a symbolic link to t.png are one file), and
+// the decoding. EXR and PFM files are linear whatever the decoding asks, so both decodings of
+// one share a texture; a PNG read as srgb and as linear is two. A failed load is not
+// remembered: asking again reads the file again.
+
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include <tl/expected.hpp>
+
+#include "render/texture/image_texture.h"
+
+namespace lensbake::render {
+
+class TextureCache {
+public:
+    // The texture of `path` (resolved by the caller, e.g. against the scene file's folder),
+    // read on the first request; errors as load_image_texture's.
+    tl::expected<std::shared_ptr<const ImageTexture>, std::string> load(const std::string& path,
+                                                                        TextureDecoding decoding);
+
+    // Textures held.
+    std::size_t size() const { return textures_.size(); }
+
+private:
+    std::map<std::pair<std::string, TextureDecoding>, std::shared_ptr<const ImageTexture>>
+        textures_;
+};
+
+}  // namespace lensbake::render
