@@ -1,6 +1,6 @@
-// Image textures and the texture cache (render/texture/): PNG decoding against the sRGB
-// formula, the uv convention, bilinear values and wrapping, any float uv safe, bad files as
-// errors.
+// Image textures, the texture cache and environment maps (render/texture/): PNG decoding
+// against the sRGB formula, the uv convention, bilinear values and wrapping, any float uv
+// safe, bad files as errors; environment-map sampling against its pdf and its integral.
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -14,6 +14,7 @@
 #include <glm/geometric.hpp>
 
 #include "common/image/image_io.h"
+#include "render/texture/environment_map.h"
 #include "render/texture/image_texture.h"
 #include "render/texture/texture_cache.h"
 #include "tests/png_files.h"
@@ -335,4 +336,286 @@ TEST_CASE("texture cache: one texture per file and decoding, however it is named
     write_png("later.png", png_spec(1, 1, PNG_COLOR_TYPE_GRAY, 8, {128}));
     CHECK(cache.load(later, TextureDecoding::srgb));
     CHECK(cache.size() == 4);
+}
+
+// --- environment maps ----------------------------------------------------------------------------
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// An RGB texture of width x height from a function of the texel.
+template <class F>
+ImageTexture rgb_texture(int width, int height, F texel) {
+    ImageTexture t;
+    t.path = "env";
+    t.width = width;
+    t.height = height;
+    t.channels = 3;
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) {
+            const glm::vec3 c = texel(x, y);
+            t.texels.insert(t.texels.end(), {c.r, c.g, c.b});
+        }
+    return t;
+}
+
+// A map with structure: colours that differ per channel, black texels, a black row, a bright
+// spot near the zenith (where texels are small) and one near the nadir.
+ImageTexture test_map() {
+    return rgb_texture(16, 8, [](int x, int y) {
+        if (y == 5) return glm::vec3(0.0f);                // a black row
+        if ((x + 2 * y) % 7 == 0) return glm::vec3(0.0f);  // black texels
+        if (x == 3 && y == 0) return glm::vec3(40.0f, 20.0f, 5.0f);
+        if (x == 12 && y == 7) return glm::vec3(1.0f, 8.0f, 30.0f);
+        return glm::vec3(0.1f + 0.05f * static_cast<float>(x), 0.3f,
+                         0.02f * static_cast<float>(y * y));
+    });
+}
+
+// The direction of (u, z = cos theta), written out independently of the code under test.
+glm::dvec3 direction_of(double u, double z) {
+    const double phi = 2.0 * kPi * (u - 0.5);
+    const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
+    return {s * std::sin(phi), z, -s * std::cos(phi)};
+}
+
+// Midpoint quadrature over the sphere in (u, cos theta): dw = 2 pi du dz.
+template <class F>
+void for_sphere_grid(int nu, int nz, F f) {
+    const double weight = 2.0 * kPi / nu * 2.0 / nz;
+    for (int j = 0; j < nz; ++j)
+        for (int i = 0; i < nu; ++i)
+            f(glm::vec3(direction_of((i + 0.5) / nu, -1.0 + (j + 0.5) * 2.0 / nz)), weight);
+}
+
+// Luminance * solid angle of texel (x, y), computed here from the mapping's definition.
+double texel_weight(const ImageTexture& t, int x, int y) {
+    const std::size_t i = 3 * (static_cast<std::size_t>(y) * t.width + x);
+    const double lum = 0.2126 * t.texels[i] + 0.7152 * t.texels[i + 1] + 0.0722 * t.texels[i + 2];
+    const double solid_angle =
+        2.0 * kPi / t.width * (std::cos(kPi * y / t.height) - std::cos(kPi * (y + 1) / t.height));
+    return lum * solid_angle;
+}
+
+}  // namespace
+
+TEST_CASE("environment: the direction <-> uv mapping, its axes and round trips", "[texture]") {
+    struct Axis {
+        glm::vec3 d;
+        glm::vec2 uv;
+    };
+    for (const Axis& a : {Axis{{0, 0, -1}, {0.5f, 0.5f}}, Axis{{1, 0, 0}, {0.75f, 0.5f}},
+                          Axis{{-1, 0, 0}, {0.25f, 0.5f}}, Axis{{0, 1, 0}, {0.5f, 1.0f}},
+                          Axis{{0, -1, 0}, {0.5f, 0.0f}}, Axis{{0, 0, -5}, {0.5f, 0.5f}}}) {
+        CAPTURE(a.d.x, a.d.y, a.d.z);
+        const glm::vec2 uv = environment_uv(a.d);
+        CHECK(uv.x == Approx(a.uv.x).margin(1e-6));
+        CHECK(uv.y == Approx(a.uv.y).margin(1e-6));
+    }
+    const float seam = environment_uv({0, 0, 1}).x;  // +z: the seam, u = 0 or 1
+    CHECK((seam == Approx(0.0f).margin(1e-6) || seam == Approx(1.0f).margin(1e-6)));
+    CHECK(environment_uv({0, 0, 0}) == glm::vec2(0.5f, 1.0f));
+    CHECK(environment_uv({kNaN, 0, 1}) == glm::vec2(0.5f, 1.0f));
+
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+    for (int k = 0; k < 10000; ++k) {
+        const glm::vec2 uv(uniform(rng), 0.001f + 0.998f * uniform(rng));
+        const glm::vec3 d = environment_direction(uv);
+        CHECK(glm::length(d) == Approx(1.0f).margin(1e-6));
+        const glm::vec3 expected(direction_of(uv.x, std::cos(kPi * (1.0 - uv.y))));
+        CHECK(glm::length(d - expected) < 1e-5f);
+        const glm::vec2 back = environment_uv(d);
+        CHECK(back.x == Approx(uv.x).margin(1e-5));
+        CHECK(back.y == Approx(uv.y).margin(1e-4));
+        const glm::vec3 again = environment_direction(environment_uv(3.0f * d));
+        CHECK(glm::length(again - d) < 1e-4f);
+    }
+}
+
+TEST_CASE("environment: the pdf integrates to 1 and eval to the texels' sum", "[texture]") {
+    const ImageTexture image = test_map();
+    const auto map = make_environment_map(image, 2.0f);
+    REQUIRE(map);
+    double pdf_integral = 0.0;
+    glm::dvec3 radiance_integral(0.0);
+    for_sphere_grid(16 * 40, 3000, [&](const glm::vec3& d, double dw) {
+        pdf_integral += environment_pdf(*map, d) * dw;
+        radiance_integral += glm::dvec3(eval_environment(*map, d)) * dw;
+    });
+    CHECK(pdf_integral == Approx(1.0).epsilon(1e-3));
+    // the same integral, texel by texel: value * scale * solid angle
+    glm::dvec3 exact(0.0);
+    for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x) {
+            const std::size_t i = 3 * (static_cast<std::size_t>(y) * image.width + x);
+            const double solid_angle =
+                2.0 * kPi / image.width *
+                (std::cos(kPi * y / image.height) - std::cos(kPi * (y + 1) / image.height));
+            exact += 2.0 * solid_angle *
+                     glm::dvec3(image.texels[i], image.texels[i + 1], image.texels[i + 2]);
+        }
+    for (int c = 0; c < 3; ++c) CHECK(radiance_integral[c] == Approx(exact[c]).epsilon(2e-3));
+}
+
+TEST_CASE(
+    "environment: samples carry environment_pdf and eval of their direction, and follow "
+    "the pdf (chi-square over texels)",
+    "[texture]") {
+    const ImageTexture image = test_map();
+    const auto map = make_environment_map(image, 1.0f);
+    REQUIRE(map);
+    const int w = image.width, h = image.height;
+    std::vector<double> p(static_cast<std::size_t>(w * h));
+    double total = 0.0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) total += (p[y * w + x] = texel_weight(image, x, y));
+    for (double& v : p) v /= total;
+
+    std::mt19937 rng(12345);
+    std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+    const int n = 200000;
+    std::vector<std::uint64_t> counts(p.size(), 0);
+    int mismatched = 0;
+    for (int k = 0; k < n; ++k) {
+        const EnvironmentSample s = sample_environment(*map, uniform(rng), uniform(rng));
+        REQUIRE(s.pdf > 0.0f);
+        REQUIRE(glm::length(s.wi) == Approx(1.0f).margin(1e-5));
+        if (s.pdf != environment_pdf(*map, s.wi) || s.radiance != eval_environment(*map, s.wi))
+            ++mismatched;
+        // the texel, from the definition of the mapping
+        const double u = 0.5 + std::atan2(double(s.wi.x), -double(s.wi.z)) / (2.0 * kPi);
+        const double t = std::acos(std::clamp(double(s.wi.y), -1.0, 1.0)) / kPi;
+        const int x = std::min(w - 1, static_cast<int>(u * w));
+        const int y = std::min(h - 1, static_cast<int>(t * h));
+        ++counts[static_cast<std::size_t>(y * w + x)];
+    }
+    CHECK(mismatched == 0);
+    double chi2 = 0.0;
+    int dof = -1;
+    std::uint64_t impossible = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p[i] == 0.0) {
+            impossible += counts[i];
+            continue;
+        }
+        const double e = p[i] * n;
+        const double d = static_cast<double>(counts[i]) - e;
+        chi2 += d * d / e;
+        ++dof;
+    }
+    CHECK(impossible == 0);  // black texels and the black row are never sampled
+    CAPTURE(dof, chi2);
+    // ~95 degrees of freedom: mean 95, sd ~14; 170 is beyond 5 sd
+    CHECK(chi2 < 170.0);
+}
+
+TEST_CASE("environment: a uniform map has pdf 1/(4 pi) and samples the sphere uniformly",
+          "[texture]") {
+    const float expected = static_cast<float>(1.0 / (4.0 * kPi));
+    SECTION("a constant map, odd sizes") {
+        const auto map = make_environment_map(
+            rgb_texture(7, 5, [](int, int) { return glm::vec3(0.5f, 0.25f, 1.0f); }), 3.0f);
+        REQUIRE(map);
+        std::mt19937 rng(5);
+        std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+        for (int k = 0; k < 2000; ++k) {
+            const glm::vec3 d = environment_direction({uniform(rng), uniform(rng)});
+            REQUIRE(environment_pdf(*map, d) == Approx(expected).epsilon(1e-5));
+            REQUIRE(eval_environment(*map, d) == glm::vec3(1.5f, 0.75f, 3.0f));
+        }
+        // cos(theta) and phi of the samples are uniform: 20 bins each
+        const int n = 100000, bins = 20;
+        std::vector<int> z_bins(bins, 0), u_bins(bins, 0);
+        for (int k = 0; k < n; ++k) {
+            const EnvironmentSample s = sample_environment(*map, uniform(rng), uniform(rng));
+            REQUIRE(s.pdf == Approx(expected).epsilon(1e-5));
+            ++z_bins[std::min(bins - 1, static_cast<int>((s.wi.y + 1.0f) / 2.0f * bins))];
+            ++u_bins[std::min(bins - 1, static_cast<int>(environment_uv(s.wi).x * bins))];
+        }
+        double chi_z = 0.0, chi_u = 0.0;
+        const double e = static_cast<double>(n) / bins;
+        for (int b = 0; b < bins; ++b) {
+            chi_z += (z_bins[b] - e) * (z_bins[b] - e) / e;
+            chi_u += (u_bins[b] - e) * (u_bins[b] - e) / e;
+        }
+        CAPTURE(chi_z, chi_u);
+        CHECK(chi_z < 50.0);  // 19 degrees of freedom: P(chi2 > 50) ~ 1e-4
+        CHECK(chi_u < 50.0);
+    }
+    SECTION("a black map, and a scale of 0, sample the sphere uniformly") {
+        for (const float scale : {1.0f, 0.0f}) {
+            const auto black = make_environment_map(
+                rgb_texture(6, 3,
+                            [&](int x, int) {
+                                return glm::vec3(scale == 0.0f ? static_cast<float>(x) : 0.0f);
+                            }),
+                scale);
+            REQUIRE(black);
+            std::mt19937 rng(9);
+            std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+            for (int k = 0; k < 1000; ++k) {
+                const EnvironmentSample s = sample_environment(*black, uniform(rng), uniform(rng));
+                REQUIRE(s.pdf == Approx(expected).epsilon(1e-5));
+                REQUIRE(s.radiance == glm::vec3(0.0f));
+            }
+        }
+    }
+}
+
+TEST_CASE("environment: eval / pdf averages to the map's integral", "[texture]") {
+    const ImageTexture image = test_map();
+    const auto map = make_environment_map(image, 0.5f);
+    REQUIRE(map);
+    // the integral by quadrature, independent of the sampling code
+    glm::dvec3 integral(0.0);
+    double luminance_integral = 0.0;
+    for_sphere_grid(16 * 40, 3000, [&](const glm::vec3& d, double dw) {
+        const glm::dvec3 l(eval_environment(*map, d));
+        integral += l * dw;
+        luminance_integral += (0.2126 * l.r + 0.7152 * l.g + 0.0722 * l.b) * dw;
+    });
+    std::mt19937 rng(2024);
+    std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+    const int n = 20000;
+    glm::dvec3 sum(0.0), sum2(0.0);
+    for (int k = 0; k < n; ++k) {
+        const EnvironmentSample s = sample_environment(*map, uniform(rng), uniform(rng));
+        const glm::dvec3 f = glm::dvec3(s.radiance) / static_cast<double>(s.pdf);
+        sum += f;
+        sum2 += f * f;
+        // the pdf is proportional to eval's luminance: every sample's estimate has the same
+        const double lum = 0.2126 * f.r + 0.7152 * f.g + 0.0722 * f.b;
+        REQUIRE(lum == Approx(luminance_integral).epsilon(3e-3));
+    }
+    for (int c = 0; c < 3; ++c) {
+        const double mean = sum[c] / n;
+        const double se = std::sqrt(std::max(0.0, sum2[c] / n - mean * mean) / n);
+        CAPTURE(c, mean, se, integral[c]);
+        CHECK(se > 0.0);  // the channels do vary: the check below is not trivial
+        CHECK(std::abs(mean - integral[c]) < 4.0 * se + 2e-3 * integral[c]);
+    }
+}
+
+TEST_CASE("environment: bad scales and radiance are errors naming the image", "[texture]") {
+    const ImageTexture image = rgb_texture(4, 2, [](int, int) { return glm::vec3(1e19f); });
+    for (const float scale : {-1.0f, kNaN, kInf}) {
+        const auto map = make_environment_map(image, scale);
+        REQUIRE_FALSE(map);
+        CHECK_THAT(map.error(), Contains("env: an environment map's scale must be finite"));
+    }
+    const auto bright = make_environment_map(image, 100.0f);
+    REQUIRE_FALSE(bright);
+    CHECK_THAT(bright.error(), Contains("env: texel (0, 0) times the scale is"));
+    ImageTexture broken = image;
+    broken.texels.pop_back();
+    CHECK_FALSE(make_environment_map(broken, 1.0f));
+    // a texel below 0 counts as 0
+    const auto negative = make_environment_map(
+        rgb_texture(2, 1, [](int x, int) { return glm::vec3(x == 0 ? -5.0f : 1.0f); }), 1.0f);
+    REQUIRE(negative);
+    CHECK(eval_environment(*negative, {-1, 0, 0}) == glm::vec3(0.0f));
+    CHECK(environment_pdf(*negative, {-1, 0, 0}) == 0.0f);
+    CHECK(environment_pdf(*negative, {1, 0, 0}) == Approx(1.0 / (2.0 * kPi)));
 }
