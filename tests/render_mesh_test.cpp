@@ -251,3 +251,76 @@ TEST_CASE("mesh: a 400 kB face of 200000 corners over a few vertices takes linea
                    Contains("winding3.obj:4: a face of 200000 vertices that is not convex"));
     }
 }
+
+// --- texture coordinates ------------------------------------------------------------------------
+
+TEST_CASE("mesh: vt gives one uv per vertex when every corner has one", "[render][uv]") {
+    const std::string quad =
+        "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 0 1 0\n"
+        "vt 0 0\nvt 1 0 0.5\nvt 1 1\nvt 0.25\n";  // w dropped, v = 0
+    const auto m = load_obj(write_file("uv-quad.obj", quad + "f 1/1 2/2 3/3 4/4\n"));
+    REQUIRE(m);
+    REQUIRE(m->positions.size() == 4);
+    REQUIRE(m->uvs.size() == 4);
+    for (std::size_t i = 0; i < 4; ++i) {
+        CAPTURE(i);
+        const glm::vec3 p = m->positions[i];
+        // each position kept its own vt
+        const glm::vec2 expected = p == glm::vec3(0, 0, 0)   ? glm::vec2(0, 0)
+                                   : p == glm::vec3(2, 0, 0) ? glm::vec2(1, 0)
+                                   : p == glm::vec3(2, 1, 0) ? glm::vec2(1, 1)
+                                                             : glm::vec2(0.25f, 0);
+        CHECK(m->uvs[i] == expected);
+    }
+    // relative vt indices
+    const auto rel = load_obj(write_file("uv-rel.obj", quad + "f -4/-4 -3/-3 -2/-2 -1/-1\n"));
+    REQUIRE(rel);
+    CHECK(rel->uvs == m->uvs);
+    // one corner without vt: no uvs at all
+    const auto some = load_obj(write_file("uv-some.obj", quad + "f 1/1 2/2 3 4/4\n"));
+    REQUIRE(some);
+    CHECK(some->uvs.empty());
+    CHECK(some->positions.size() == 4);
+    // no vt anywhere: as before
+    const auto none = load_obj(write_file("uv-none.obj", quad + "f 1 2 3 4\n"));
+    REQUIRE(none);
+    CHECK(none->uvs.empty());
+}
+
+TEST_CASE("mesh: a position with two uvs is split; the halves keep one computed normal",
+          "[render][uv]") {
+    // two triangles folded along the shared edge 1-2 (a roof), no normals in the file
+    const std::string roof =
+        "v 0 0 0\nv 1 0 0\nv 0.5 1 1\nv 0.5 1 -1\n"
+        "vt 0 0\nvt 1 0\nvt 0.5 1\nvt 0.5 0.5\nvt 0.7 0.1\n";
+    // same uvs on both sides of the edge: 4 vertices; a seam (vertex 2 has uv 2 in one face and
+    // uv 5 in the other): vertex 2 becomes two
+    const auto shared = load_obj(write_file("roof.obj", roof + "f 1/1 2/2 3/3\nf 2/2 1/1 4/4\n"));
+    const auto seam = load_obj(write_file("seam.obj", roof + "f 1/1 2/2 3/3\nf 2/5 1/1 4/4\n"));
+    REQUIRE(shared);
+    REQUIRE(seam);
+    CHECK(shared->positions.size() == 4);
+    REQUIRE(seam->positions.size() == 5);
+    CHECK(seam->uvs.size() == 5);
+    CHECK_FALSE(seam->normals_from_file);
+    // the two copies of (1, 0, 0): the same normal, that of the unsplit mesh (a smooth crest,
+    // not a crease at the seam)
+    std::vector<std::size_t> copies;
+    for (std::size_t i = 0; i < seam->positions.size(); ++i)
+        if (seam->positions[i] == glm::vec3(1, 0, 0)) copies.push_back(i);
+    REQUIRE(copies.size() == 2);
+    CHECK(seam->uvs[copies[0]] != seam->uvs[copies[1]]);
+    CHECK(seam->normals[copies[0]] == seam->normals[copies[1]]);
+    glm::vec3 unsplit(0.0f);
+    for (std::size_t i = 0; i < shared->positions.size(); ++i)
+        if (shared->positions[i] == glm::vec3(1, 0, 0)) unsplit = shared->normals[i];
+    CHECK(glm::length(seam->normals[copies[0]] - unsplit) < 1e-6f);
+    CHECK(std::abs(unsplit.z) < 1e-6f);  // the crest's normal lies between the two faces'
+    // with normals and uvs, both split
+    const auto both = load_obj(write_file(
+        "both.obj", roof + "vn 0 0 1\nvn 0 0 -1\nf 1/1/1 2/2/1 3/3/1\nf 2/5/2 1/1/2 4/4/2\n"));
+    REQUIRE(both);
+    CHECK(both->normals_from_file);
+    CHECK(both->positions.size() == 6);
+    CHECK(both->uvs.size() == 6);
+}

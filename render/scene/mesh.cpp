@@ -23,8 +23,9 @@ namespace {
 // --- reading the text ---------------------------------------------------------------------------
 
 struct Corner {
-    std::int64_t position = 0;  // 0-based, resolved; checked against the count at the end
-    std::int64_t normal = -1;   // -1: none
+    std::int64_t position = 0;   // 0-based, resolved; checked against the count at the end
+    std::int64_t normal = -1;    // -1: none
+    std::int64_t texcoord = -1;  // -1: none
 };
 
 struct Face {
@@ -36,7 +37,7 @@ struct Face {
 struct ObjData {
     std::vector<glm::vec3> positions;
     std::vector<glm::vec3> normals;
-    std::size_t texcoords = 0;
+    std::vector<glm::vec2> texcoords;  // (u, v); a third coordinate w is dropped
     std::vector<Corner> corners;
     std::vector<Face> faces;
 };
@@ -138,9 +139,10 @@ tl::expected<ObjData, std::string> parse_obj(std::string_view text, const std::s
             if (values < 1 || values > 3)
                 return fail(
                     fmt::format("a texture coordinate (vt) needs 1 to 3 numbers, got {}", values));
-            if (auto ok = numbers("texture coordinate", values, nullptr); !ok)
+            float uvw[3] = {0.0f, 0.0f, 0.0f};  // v defaults to 0 (as w does)
+            if (auto ok = numbers("texture coordinate", values, uvw); !ok)
                 return tl::unexpected(ok.error());
-            ++obj.texcoords;
+            obj.texcoords.emplace_back(uvw[0], uvw[1]);
         } else if (keyword == "f") {
             if (values < 3)
                 return fail(fmt::format("a face (f) needs at least 3 vertices, got {}", values));
@@ -179,10 +181,11 @@ tl::expected<ObjData, std::string> parse_obj(std::string_view text, const std::s
                 if (slash1 != std::string_view::npos && !vt.empty()) {
                     const auto it = parse_index(vt);
                     if (!it) return bad("has a texture index that is not an integer");
-                    const auto t = resolve_index(*it, obj.texcoords);
-                    if (!t || static_cast<std::size_t>(*t) >= obj.texcoords)
+                    const auto t = resolve_index(*it, obj.texcoords.size());
+                    if (!t || static_cast<std::size_t>(*t) >= obj.texcoords.size())
                         return bad(fmt::format("refers to texture coordinate {} ({} defined)", *it,
-                                               obj.texcoords));
+                                               obj.texcoords.size()));
+                    corner.texcoord = *t;
                 }
                 if (slash2 != std::string_view::npos) {
                     const auto in = parse_index(vn);
@@ -213,6 +216,20 @@ tl::expected<ObjData, std::string> parse_obj(std::string_view text, const std::s
         return tl::unexpected(fmt::format("{}: more than 2^32 - 1 vertices", path));
     return obj;
 }
+
+// A mesh vertex: a position with its normal and uv (0 where the mesh has none).
+struct VertexKey {
+    std::uint32_t position = 0, normal = 0, texcoord = 0;
+    bool operator==(const VertexKey&) const = default;
+};
+
+struct VertexKeyHash {
+    std::size_t operator()(const VertexKey& k) const {
+        std::uint64_t h = (std::uint64_t{k.position} << 32) | k.normal;
+        h ^= (std::uint64_t{k.texcoord} + 0x9e3779b97f4a7c15ull) * 0xbf58476d1ce4e5b9ull;
+        return static_cast<std::size_t>(h ^ (h >> 31));
+    }
+};
 
 // --- triangulation ------------------------------------------------------------------------------
 
@@ -362,26 +379,40 @@ tl::expected<TriangleMesh, std::string> load_obj(const std::string& path) {
     if (!parsed) return tl::unexpected(parsed.error());
     const ObjData& obj = *parsed;
 
-    // Do all faces carry normals? Only then are the file's normals used.
+    // Do all face corners carry normals, texture coordinates? Only then are they used.
     bool all_normals = !obj.corners.empty();
-    for (const Corner& c : obj.corners) all_normals = all_normals && c.normal >= 0;
+    bool all_uvs = !obj.corners.empty();
+    for (const Corner& c : obj.corners) {
+        all_normals = all_normals && c.normal >= 0;
+        all_uvs = all_uvs && c.texcoord >= 0;
+    }
+    // Vertices are split where one position carries different normals or uvs; without either,
+    // a vertex is a position.
+    const bool split = all_normals || all_uvs;
 
     TriangleMesh mesh;
     mesh.path = path;
-    std::unordered_map<std::uint64_t, std::uint32_t> vertex_of;  // (position, normal) -> vertex
-    if (!all_normals) mesh.positions = obj.positions;
+    std::unordered_map<VertexKey, std::uint32_t, VertexKeyHash> vertex_of;
+    std::vector<std::uint32_t> position_of;  // split: each vertex's position in the file
+    if (!split) mesh.positions = obj.positions;
     const auto vertex = [&](const Corner& c) -> std::uint32_t {
-        if (!all_normals) return static_cast<std::uint32_t>(c.position);
-        // one mesh vertex per distinct (position, normal) pair
-        const std::uint64_t key =
-            (static_cast<std::uint64_t>(c.position) << 32) | static_cast<std::uint32_t>(c.normal);
+        if (!split) return static_cast<std::uint32_t>(c.position);
+        // one mesh vertex per distinct (position, normal, uv) triple
+        const VertexKey key{static_cast<std::uint32_t>(c.position),
+                            all_normals ? static_cast<std::uint32_t>(c.normal) : 0u,
+                            all_uvs ? static_cast<std::uint32_t>(c.texcoord) : 0u};
         auto [it, inserted] =
             vertex_of.emplace(key, static_cast<std::uint32_t>(mesh.positions.size()));
         if (inserted) {
             mesh.positions.push_back(obj.positions[static_cast<std::size_t>(c.position)]);
-            const glm::vec3 n = obj.normals[static_cast<std::size_t>(c.normal)];
-            const float len = glm::length(n);
-            mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0, 0, 1));
+            position_of.push_back(key.position);
+            if (all_normals) {
+                const glm::vec3 n = obj.normals[static_cast<std::size_t>(c.normal)];
+                const float len = glm::length(n);
+                mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len
+                                                                        : glm::vec3(0, 0, 1));
+            }
+            if (all_uvs) mesh.uvs.push_back(obj.texcoords[static_cast<std::size_t>(c.texcoord)]);
         }
         return it->second;
     };
@@ -400,10 +431,23 @@ tl::expected<TriangleMesh, std::string> load_obj(const std::string& path) {
                                         vertex(obj.corners[face.first + t.z]));
     }
     if (mesh.triangles.empty()) return tl::unexpected(fmt::format("{}: no triangles", path));
-    if (all_normals)
+    if (all_normals) {
         mesh.normals_from_file = true;
-    else
+    } else if (!split) {
         compute_vertex_normals(mesh);
+    } else {
+        // Vertices split for their uvs alone share their position's normal: a seam in the
+        // texture is no crease in the shading.
+        TriangleMesh shape;
+        shape.positions = obj.positions;
+        shape.triangles.reserve(mesh.triangles.size());
+        for (const glm::uvec3& t : mesh.triangles)
+            shape.triangles.emplace_back(position_of[t.x], position_of[t.y], position_of[t.z]);
+        compute_vertex_normals(shape);
+        mesh.normals.resize(mesh.positions.size());
+        for (std::size_t v = 0; v < mesh.positions.size(); ++v)
+            mesh.normals[v] = shape.normals[position_of[v]];
+    }
     return mesh;
 }
 

@@ -1,10 +1,15 @@
 #pragma once
-// Triangle meshes from Wavefront OBJ files: one position and one normal per vertex. OBJ normals
-// are used when every face has them (vertices are split where a position carries different
-// normals), otherwise vertex normals are the area-weighted sum of the adjacent faces' normals.
+// Triangle meshes from Wavefront OBJ files: one position, one normal and (when the file has them)
+// one uv per vertex. OBJ normals are used when every face corner has one, otherwise vertex
+// normals are the area-weighted sum of the adjacent faces' normals, per position. Texture
+// coordinates are used when every face corner has one (`v/vt` or `v/vt/vn`), otherwise the mesh
+// has none (uvs is empty). Vertices are split where one position carries different normals or
+// different uvs; vertices split only for their uvs (a texture seam) keep one computed normal.
+// uv is OBJ's: (u, v) of `vt u v [w]` (v = 0 if absent, w dropped), v = 0 at the bottom of the
+// image (render/texture/image_texture.h).
 //
 // What is read (docs/scene-format.md, "Meshes"): `v x y z` (also `v x y z w` and `v x y z r g b`),
-// `vn x y z`, `vt` (checked, unused) and `f` with `v`, `v/vt`, `v//vn` or `v/vt/vn` corners;
+// `vn x y z`, `vt u [v [w]]` and `f` with `v`, `v/vt`, `v//vn` or `v/vt/vn` corners;
 // other statements (o, g, s, usemtl, mtllib, l, p ...) carry no triangles and are skipped, and
 // no other file is opened. Every number must be a finite float and every index name an element
 // of the file; the first problem is an error "file:line: ...". Faces are triangulated in linear
@@ -15,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <tl/expected.hpp>
 
@@ -27,6 +33,7 @@ struct TriangleMesh {
     std::string path;
     std::vector<glm::vec3> positions;
     std::vector<glm::vec3> normals;  // unit, one per position
+    std::vector<glm::vec2> uvs;      // one per position, or empty (not every corner has a vt)
     std::vector<glm::uvec3> triangles;
     bool normals_from_file = false;
 };
