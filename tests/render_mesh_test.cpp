@@ -5,15 +5,21 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
+#include <optional>
+#include <random>
 #include <string>
 
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <glm/vec2.hpp>
 
+#include "render/scene/embree_scene.h"
 #include "render/scene/mesh.h"
+#include "render/scene/scene.h"
 #include "tests/fifo.h"
 #include "tests/test_helpers.h"
 
@@ -323,4 +329,191 @@ TEST_CASE("mesh: a position with two uvs is split; the halves keep one computed 
     CHECK(both->normals_from_file);
     CHECK(both->positions.size() == 6);
     CHECK(both->uvs.size() == 6);
+}
+
+namespace {
+
+// The surface a ray from o along d hits first (Embree, as the integrator traces).
+std::optional<SurfaceHit> trace(const EmbreeScene& es, glm::vec3 o, glm::vec3 d) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh;
+    rh.ray.org_x = o.x, rh.ray.org_y = o.y, rh.ray.org_z = o.z;
+    rh.ray.dir_x = d.x, rh.ray.dir_y = d.y, rh.ray.dir_z = d.z;
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(es.handle(), &context, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+    return es.surface(o, d, rh.ray.tfar, rh.hit.geomID, rh.hit.primID, rh.hit.instID[0], rh.hit.u,
+                      rh.hit.v);
+}
+
+// dpdu's contract: unit, perpendicular to the shading normal.
+void check_tangent(const SurfaceHit& h) {
+    CHECK(glm::length(h.dpdu) == Approx(1.0f).margin(1e-5));
+    CHECK(std::abs(glm::dot(h.dpdu, h.n_shading)) < 1e-5f);
+    CHECK(std::abs(h.bitangent_sign) == 1.0f);
+}
+
+}  // namespace
+
+TEST_CASE("surface: uv and dp/du of each kind of surface", "[render][uv]") {
+    Scene scene;
+    // a mesh in the plane z = 0, uv = (x, y) / 2 for the first triangle, mirrored in u for the
+    // second, degenerate (all one uv) for the third; placed twice: as is at z = -5 and rotated
+    // 90 degrees about y and scaled by 3 at x = 10
+    const auto mesh = load_obj(write_file("uv-surface.obj",
+                                          "v 0 0 0\nv 2 0 0\nv 0 2 0\n"
+                                          "v 4 0 0\nv 6 0 0\nv 4 2 0\n"
+                                          "v 8 0 0\nv 10 0 0\nv 8 2 0\n"
+                                          "vt 0 0\nvt 1 0\nvt 0 1\nvt -2 0\nvt -3 0\nvt -2 1\n"
+                                          "vt 0.5 0.5\n"
+                                          "f 1/1 2/2 3/3\nf 4/4 5/5 6/6\nf 7/7 8/7 9/7\n"));
+    REQUIRE(mesh);
+    scene.meshes.push_back(*mesh);
+    MeshShape plain;
+    plain.scene_from_mesh = glm::translate(glm::dmat4(1.0), glm::dvec3(0, 0, -5));
+    scene.shapes.push_back(plain);
+    MeshShape turned;
+    turned.scene_from_mesh =
+        glm::translate(glm::dmat4(1.0), glm::dvec3(10, 0, 0)) *
+        glm::rotate(glm::dmat4(1.0), std::numbers::pi / 2, glm::dvec3(0, 1, 0)) *
+        glm::scale(glm::dmat4(1.0), glm::dvec3(3.0));
+    scene.shapes.push_back(turned);
+    scene.shapes.push_back(SphereShape{glm::dvec3(0, 20, 0), 1.0, 0});
+    // a skewed quad: corner (0, -20, 0), edges (4, 0, 0) and (1, 2, 0)
+    scene.shapes.push_back(
+        QuadShape{glm::dvec3(0, -20, 0), glm::dvec3(4, 0, 0), glm::dvec3(1, 2, 0), 0});
+    scene.shapes.push_back(PlaneShape{glm::dvec3(0, -100, 0), glm::dvec3(0, 1, 0), 0});
+    const auto built = EmbreeScene::build(scene, 1);
+    REQUIRE(built);
+    const EmbreeScene& es = **built;
+    const glm::vec3 down_z(0, 0, -1);
+
+    SECTION("a mesh: interpolated uvs, dp/du from positions and uvs, in scene space") {
+        const auto h = trace(es, {0.5f, 0.3f, 0}, down_z);  // into the first triangle at z = -5
+        REQUIRE(h);
+        CHECK(h->uv.x == Approx(0.25f));
+        CHECK(h->uv.y == Approx(0.15f));
+        CHECK(glm::length(h->dpdu - glm::vec3(1, 0, 0)) < 1e-5f);
+        CHECK(h->bitangent_sign == 1.0f);
+        check_tangent(*h);
+        // mirrored: u decreases along +x
+        const auto m = trace(es, {4.5f, 0.5f, 0}, down_z);
+        REQUIRE(m);
+        CHECK(m->uv.x == Approx(-2.25f));
+        CHECK(m->uv.y == Approx(0.25f));
+        CHECK(glm::length(m->dpdu - glm::vec3(-1, 0, 0)) < 1e-5f);
+        CHECK(m->bitangent_sign == -1.0f);  // dp/dv = +y = -cross(n, dpdu)
+        check_tangent(*m);
+        // degenerate uvs: any tangent, still unit and perpendicular
+        const auto d = trace(es, {8.5f, 0.5f, 0}, down_z);
+        REQUIRE(d);
+        CHECK(d->uv == glm::vec2(0.5f, 0.5f));
+        check_tangent(*d);
+        // the turned instance: mesh +x is scene -z, scale 3; hit from +x at mesh (0.5, 0.3)
+        const auto r = trace(es, {20, 0.9f, -1.5f}, {-1, 0, 0});
+        REQUIRE(r);
+        CHECK(r->uv.x == Approx(0.25f));
+        CHECK(r->uv.y == Approx(0.15f));
+        CHECK(glm::length(r->dpdu - glm::vec3(0, 0, -1)) < 1e-5f);
+        check_tangent(*r);
+    }
+    SECTION("a sphere: lat-long, u = 0.5 toward +z growing toward +x, v = 1 at the top") {
+        const glm::vec3 c(0, 20, 0);
+        const auto front = trace(es, c + glm::vec3(0, 0, 5), down_z);
+        REQUIRE(front);
+        CHECK(front->uv.x == Approx(0.5f));
+        CHECK(front->uv.y == Approx(0.5f));
+        CHECK(glm::length(front->dpdu - glm::vec3(1, 0, 0)) < 1e-5f);
+        check_tangent(*front);
+        const auto side = trace(es, c + glm::vec3(5, 0, 0), {-1, 0, 0});
+        REQUIRE(side);
+        CHECK(side->uv.x == Approx(0.75f));
+        CHECK(glm::length(side->dpdu - glm::vec3(0, 0, -1)) < 1e-5f);
+        const auto top = trace(es, c + glm::vec3(0, 5, 0), {0, -1, 0});
+        REQUIRE(top);
+        CHECK(top->uv.y == Approx(1.0f));
+        check_tangent(*top);  // at the pole: any tangent
+        // 45 degrees up: v = 1 - 45 / 180
+        const auto up = trace(es, c + glm::vec3(0, std::sqrt(0.5f), 5), down_z);
+        REQUIRE(up);
+        CHECK(up->uv.y == Approx(0.75f).margin(1e-4));
+    }
+    SECTION("a quad: (a, b) of corner + a edge_u + b edge_v, also skewed") {
+        for (const glm::vec2 ab :
+             {glm::vec2(0.25f, 0.75f), glm::vec2(0.9f, 0.1f), glm::vec2(0.5f, 0.5f)}) {
+            const glm::vec3 p =
+                glm::vec3(0, -20, 0) + ab.x * glm::vec3(4, 0, 0) + ab.y * glm::vec3(1, 2, 0);
+            const auto h = trace(es, p + glm::vec3(0, 0, 1), down_z);
+            REQUIRE(h);
+            CHECK(h->uv.x == Approx(ab.x).margin(1e-5));
+            CHECK(h->uv.y == Approx(ab.y).margin(1e-5));
+            CHECK(glm::length(h->dpdu - glm::vec3(1, 0, 0)) < 1e-5f);
+            check_tangent(*h);
+        }
+    }
+    SECTION("a plane: metres along t = +x and b = -z for a floor") {
+        const auto h = trace(es, {2, -99, -3}, {0, -1, 0});
+        REQUIRE(h);
+        CHECK(h->uv.x == Approx(2.0f));
+        CHECK(h->uv.y == Approx(3.0f));
+        CHECK(glm::length(h->dpdu - glm::vec3(1, 0, 0)) < 1e-6f);
+        check_tangent(*h);
+    }
+}
+
+TEST_CASE("surface: a mesh without uvs has uv 0 and a unit tangent", "[render][uv]") {
+    Scene scene;
+    const auto mesh = load_obj(write_file("no-uv.obj", "v 0 0 0\nv 2 0 1\nv 0 2 1\nf 1 2 3\n"));
+    REQUIRE(mesh);
+    scene.meshes.push_back(*mesh);
+    scene.shapes.push_back(MeshShape{});
+    const auto built = EmbreeScene::build(scene, 1);
+    REQUIRE(built);
+    const auto h = trace(**built, {0.5f, 0.5f, 5}, {0, 0, -1});
+    REQUIRE(h);
+    CHECK(h->uv == glm::vec2(0.0f));
+    check_tangent(*h);
+}
+
+TEST_CASE("surface: a sphere's uv matches the lat-long formula everywhere; it can be turned off",
+          "[render][uv]") {
+    Scene scene;
+    scene.shapes.push_back(SphereShape{glm::dvec3(1, 2, 3), 0.5, 0});
+    const auto built = EmbreeScene::build(scene, 1);
+    REQUIRE(built);
+    EmbreeScene& es = **built;
+    const glm::vec3 c(1, 2, 3);
+    std::mt19937 rng(17);
+    std::normal_distribution<float> g;
+    double worst = 0.0;
+    for (int k = 0; k < 20000; ++k) {
+        const glm::vec3 n = glm::normalize(glm::vec3(g(rng), g(rng), g(rng)));
+        const auto h = trace(es, c + 3.0f * n, -n);
+        REQUIRE(h);
+        check_tangent(*h);
+        const glm::dvec3 m = glm::normalize(glm::dvec3(h->n_shading));
+        const double u = 0.5 + std::atan2(m.x, m.z) / (2.0 * std::numbers::pi);
+        const double v = 1.0 - std::acos(m.y) / std::numbers::pi;
+        double du = std::abs(h->uv.x - u);
+        du = std::min(du, 1.0 - du);  // across the seam
+        worst = std::max({worst, du, std::abs(h->uv.y - v)});
+        // dpdu points east: along d/du of the mapping
+        const glm::dvec3 east = glm::normalize(glm::dvec3(m.z, 0.0, -m.x));
+        if (m.x * m.x + m.z * m.z > 1e-6) CHECK(glm::dot(glm::dvec3(h->dpdu), east) > 0.9999);
+    }
+    CHECK(worst < 2e-6);
+    es.sphere_texture_coordinates = false;
+    const auto off = trace(es, c + glm::vec3(0, 0, 3), {0, 0, -1});
+    REQUIRE(off);
+    CHECK(off->uv == glm::vec2(0.0f));
+    check_tangent(*off);
 }

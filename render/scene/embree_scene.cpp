@@ -1,5 +1,6 @@
 #include "render/scene/embree_scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -14,6 +15,8 @@ namespace {
 // Half the size of the box an infinite plane is bounded by: far beyond any scene in metres,
 // small enough for float bounds.
 constexpr float kPlaneExtent_m = 1.0e5f;
+
+constexpr float kPi = 3.14159265358979323846f;
 
 const char* error_name(RTCError code) {
     switch (code) {
@@ -164,6 +167,55 @@ void attach_user_geometry(RTCDevice device, RTCScene scene, unsigned geom_id,
     rtcReleaseGeometry(g);
 }
 
+// atan2(y, x) in [-pi, pi], within 1e-7 rad: the odd polynomial of Abramowitz and Stegun
+// 4.4.49 (|error| <= 2e-8 on [0, 1]) at min / max of |x|, |y|, then the octant; one division and
+// no branch the compiler must keep. The sphere's uv takes two per hit: std::atan2f and
+// std::acosf made a sphere's surface() 5 to 10 times slower (4.6 -> 24 to 53 ns).
+inline float fast_atan2(float y, float x) {
+    constexpr float kHalfPi = 1.57079632679490f, kPi_ = 3.14159265358979f;
+    const float ax = std::abs(x), ay = std::abs(y);
+    const float hi = std::max(ax, ay), lo = std::min(ax, ay);
+    const float t = hi > 0.0f ? lo / hi : 0.0f;  // in [0, 1]
+    const float z = t * t;
+    float p = 0.0028662257f;
+    p = p * z - 0.0161657367f;
+    p = p * z + 0.0429096138f;
+    p = p * z - 0.0752896400f;
+    p = p * z + 0.1065626393f;
+    p = p * z - 0.1420889944f;
+    p = p * z + 0.1999355085f;
+    p = p * z - 0.3333314528f;
+    float a = p * z * t + t;
+    a = ay > ax ? kHalfPi - a : a;  // atan(hi / lo) = pi / 2 - atan(lo / hi)
+    a = x < 0.0f ? kPi_ - a : a;
+    return std::copysign(a, y);
+}
+
+// A unit tangent of a unit n: the first vector of Duff et al.'s orthonormal basis (2017,
+// "Building an orthonormal basis, revisited"), as render/integrator/light_sampling.h's basis().
+inline void tangent_basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
+    const float sign = std::copysign(1.0f, n.z);
+    const float a = -1.0f / (sign + n.z);
+    const float c = n.x * n.y * a;
+    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * c, -sign * n.x);
+    b = glm::vec3(c, sign + n.y * n.y * a, -n.y);
+}
+
+inline glm::vec3 any_tangent(const glm::vec3& n) {
+    glm::vec3 t, b;
+    tangent_basis(n, t, b);
+    return t;
+}
+
+// v's part perpendicular to the unit n, normalised; false where there is none to speak of.
+inline bool orthogonal_unit(const glm::vec3& v, const glm::vec3& n, glm::vec3& out) {
+    const glm::vec3 w = v - glm::dot(v, n) * n;
+    const float len2 = glm::dot(w, w);
+    if (!(len2 > 1e-12f * glm::dot(v, v)) || !std::isfinite(len2)) return false;
+    out = w / std::sqrt(len2);
+    return true;
+}
+
 QuadRecord quad_record(const glm::dvec3& corner, const glm::dvec3& edge_u, const glm::dvec3& edge_v,
                        int material, int light) {
     return {glm::vec3(corner), glm::vec3(edge_u),
@@ -288,8 +340,9 @@ tl::expected<std::unique_ptr<EmbreeScene>, std::string> EmbreeScene::build(const
         rtcAttachGeometryByID(es->scene_, g, next_instance++);
         rtcReleaseGeometry(g);
         const glm::dmat3 linear(m->scene_from_mesh);
-        es->instances.push_back(
-            {&scene.meshes[m->mesh], m->material, glm::mat3(glm::transpose(glm::inverse(linear)))});
+        es->instances.push_back({&scene.meshes[m->mesh], m->material,
+                                 glm::mat3(glm::transpose(glm::inverse(linear))),
+                                 glm::mat3(linear)});
     }
     rtcCommitScene(es->scene_);
     if (std::string e = es->errors(); !e.empty()) return tl::unexpected(e);
@@ -314,6 +367,26 @@ SurfaceHit EmbreeScene::surface(const glm::vec3& o, const glm::vec3& d, float t,
         const float len = glm::length(ns);
         h.n_shading = len > 0.0f ? ns / len : h.n_geometric;
         h.material = inst.material;
+        if (mesh.uvs.empty()) {
+            h.dpdu = any_tangent(h.n_shading);
+            return h;
+        }
+        const glm::vec2 ta = mesh.uvs[tri.x], tb = mesh.uvs[tri.y], tc = mesh.uvs[tri.z];
+        h.uv = (1.0f - u - v) * ta + u * tb + v * tc;
+        // dp/du, dp/dv of the triangle: [e1 e2] = [dpdu dpdv] [d1 d2], solved by Cramer's rule
+        // (times det, whose sign is kept)
+        const glm::vec2 d1 = tb - ta, d2 = tc - ta;
+        const glm::vec3 e1 = b - a, e2 = c - a;
+        const float det = d1.x * d2.y - d1.y * d2.x;
+        const float s = det < 0.0f ? -1.0f : 1.0f;
+        const glm::vec3 dpdu = inst.tangent_to_scene * (s * (d2.y * e1 - d1.y * e2));
+        const glm::vec3 dpdv = inst.tangent_to_scene * (s * (d1.x * e2 - d2.x * e1));
+        if (det != 0.0f && orthogonal_unit(dpdu, h.n_shading, h.dpdu)) {
+            h.bitangent_sign =
+                glm::dot(glm::cross(h.n_shading, h.dpdu), dpdv) < 0.0f ? -1.0f : 1.0f;
+        } else {
+            h.dpdu = any_tangent(h.n_shading);  // degenerate uvs
+        }
         return h;
     }
     switch (geom_id) {
@@ -322,6 +395,16 @@ SurfaceHit EmbreeScene::surface(const glm::vec3& o, const glm::vec3& d, float t,
             const glm::vec3 n = glm::normalize(h.p - s.center);
             h.p = s.center + s.radius * n;  // back onto the surface: better offsets
             h.n_geometric = h.n_shading = n;
+            if (!sphere_texture_coordinates) {
+                h.dpdu = any_tangent(n);
+            } else {
+                // theta = atan2(sin, cos), not acos(n.y): accurate near the poles too
+                const float sin_theta = std::sqrt(n.x * n.x + n.z * n.z);
+                h.uv = glm::vec2(0.5f + fast_atan2(n.x, n.z) * (0.5f / kPi),
+                                 1.0f - fast_atan2(sin_theta, n.y) * (1.0f / kPi));
+                h.dpdu = sin_theta > 1e-6f ? glm::vec3(n.z, 0.0f, -n.x) * (1.0f / sin_theta)
+                                           : any_tangent(n);
+            }
             h.material = s.material;
             h.light = s.light;
             break;
@@ -329,6 +412,8 @@ SurfaceHit EmbreeScene::surface(const glm::vec3& o, const glm::vec3& d, float t,
         case kQuadGeometry: {
             const QuadRecord& q = quads[prim_id];
             h.n_geometric = h.n_shading = q.normal;
+            h.uv = glm::vec2(u, v);  // Embree's quad parameters: p = corner + u edge_u + v edge_v
+            h.dpdu = glm::normalize(q.edge_u);
             h.material = q.material;
             h.light = q.light;
             break;
@@ -336,6 +421,11 @@ SurfaceHit EmbreeScene::surface(const glm::vec3& o, const glm::vec3& d, float t,
         case kPlaneGeometry: {
             const PlaneRecord& p = planes[prim_id];
             h.n_geometric = h.n_shading = p.normal;
+            glm::vec3 axis_u, axis_v;
+            tangent_basis(p.normal, axis_u, axis_v);
+            const glm::vec3 r = h.p - p.point;
+            h.uv = glm::vec2(glm::dot(r, axis_u), glm::dot(r, axis_v));
+            h.dpdu = axis_u;
             h.material = p.material;
             break;
         }

@@ -11,6 +11,32 @@
 // |          |                            | scene, built once and instanced              |
 // Empty kinds are left out. Every device error (the error callback is set right after the
 // device is created) is collected; build() and errors() report them.
+//
+// Texture coordinates and tangents of a SurfaceHit (uv in OBJ's convention, v up: render/
+// texture/image_texture.h), for textures and normal maps:
+// | surface      | uv                                          | dpdu (unit, along +u)          |
+// |--------------|---------------------------------------------|--------------------------------|
+// | sphere       | lat-long of n = (p - centre) / r: u = 0.5 + | (n.z, 0, -n.x) normalised (the |
+// |              | atan2(n.x, n.z) / 2 pi, v = 1 - theta / pi, | east); at a pole any tangent   |
+// |              | theta from +y: u = 0.5 faces +z, grows      |                                |
+// |              | toward +x (an image seen unmirrored from    |                                |
+// |              | outside), the seam at -z, v = 1 at the top  |                                |
+// | quad         | (a, b) of p = corner + a edge_u + b edge_v  | edge_u normalised              |
+// | plane        | metres along t and b, (t, b, normal) the    | t                              |
+// |              | right-handed basis of the normal (Duff et   |                                |
+// |              | al. 2017), from the plane's point: a        |                                |
+// |              | repeating texture tiles every metre; a      |                                |
+// |              | floor (normal +y) has t = +x, b = -z        |                                |
+// | mesh with uv | the vertices' uvs, interpolated             | the triangle's dp/du (from its |
+// |              |                                             | positions and uvs), scene      |
+// |              |                                             | space, orthogonalised against  |
+// |              |                                             | n_shading                      |
+// | mesh without | (0, 0)                                      | any tangent                    |
+// dpdu is always a unit vector perpendicular to n_shading (any one where the uvs of a triangle
+// are degenerate); dp/dv lies on the side of bitangent_sign * cross(n_shading, dpdu) (-1 where a
+// mesh's uvs are mirrored), as glTF's tangent.w. Only a mesh with uvs pays for its uvs and
+// tangents per hit; without them the tangent is a few multiplications. A sphere's uv costs two
+// arctangents per hit, which sphere_texture_coordinates = false saves.
 
 #include <memory>
 #include <mutex>
@@ -19,6 +45,7 @@
 
 #include <embree3/rtcore.h>
 #include <glm/mat3x3.hpp>
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <tl/expected.hpp>
 
@@ -54,16 +81,20 @@ struct PlaneRecord {
 struct InstanceRecord {
     const TriangleMesh* mesh = nullptr;
     int material = 0;
-    glm::mat3 normal_to_scene{1.0f};  // inverse transpose of the linear part
+    glm::mat3 normal_to_scene{1.0f};   // inverse transpose of the linear part
+    glm::mat3 tangent_to_scene{1.0f};  // the linear part (tangents: dp/du)
 };
 
 // Where a ray hit and what is there, in scene space.
 struct SurfaceHit {
     glm::vec3 p{0.0f};
-    glm::vec3 n_geometric{0.0f};  // unit, the surface's own orientation (not flipped)
-    glm::vec3 n_shading{0.0f};    // unit; interpolated on meshes
-    int material = -1;            // -1: a light's surface
-    int light = -1;               // the emitting light, or -1
+    glm::vec3 n_geometric{0.0f};       // unit, the surface's own orientation (not flipped)
+    glm::vec3 n_shading{0.0f};         // unit; interpolated on meshes
+    glm::vec2 uv{0.0f};                // texture coordinates (table above)
+    glm::vec3 dpdu{1.0f, 0.0f, 0.0f};  // unit, perpendicular to n_shading, along +u
+    float bitangent_sign = 1.0f;       // dp/dv on the side of sign * cross(n_shading, dpdu)
+    int material = -1;                 // -1: a light's surface
+    int light = -1;                    // the emitting light, or -1
 };
 
 class EmbreeScene {
@@ -83,6 +114,11 @@ public:
     // The surface at the hit of a ray o + t d (Embree's hit ids and barycentrics).
     SurfaceHit surface(const glm::vec3& o, const glm::vec3& d, float t, unsigned geom_id,
                        unsigned prim_id, unsigned inst_id, float u, float v) const;
+
+    // false: spheres skip their lat-long uv and its tangent (uv (0, 0), dpdu any tangent).
+    // The two arctangents cost a sphere-lit scene about 3 % of its render time (fig12-spheres,
+    // pinhole); a scene whose materials read no texture and no normal map turns them off.
+    bool sphere_texture_coordinates = true;
 
     std::vector<SphereRecord> spheres;
     std::vector<QuadRecord> quads;
