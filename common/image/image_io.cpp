@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <new>
 #include <optional>
 #include <string_view>
 #include <system_error>
@@ -402,8 +403,8 @@ Status write_png(const std::string& file, const std::string& path, const Image& 
 // libpng reports errors by longjmp to a setjmp in its caller. Only the two functions that call
 // setjmp (png_begin_read, png_finish_read) are jumped to, and they and every frame a longjmp
 // leaves (libpng's own C code) hold nothing with a destructor: the C++ objects (the pixel
-// buffer, the row pointers, the guard that destroys libpng's structs) live in read_png, which
-// calls them and which no longjmp crosses.
+// buffer, the row pointers, the guard that destroys libpng's structs) live in read_png_file,
+// which calls them and which no longjmp crosses.
 
 struct PngReadState {
     png_structp png = nullptr;
@@ -528,8 +529,14 @@ tl::expected<PngSamples, std::string> read_png_file(const std::string& path) {
     out.channels = h.channels;
     out.file_bit_depth = h.file_bit_depth;
     const std::size_t row_samples = static_cast<std::size_t>(h.width) * h.channels;
-    out.samples.resize(row_samples * h.height);
-    std::vector<png_bytep> rows(h.height);
+    std::vector<png_bytep> rows;
+    try {
+        out.samples.resize(row_samples * h.height);
+        rows.resize(h.height);
+    } catch (const std::bad_alloc&) {
+        return fail(path, fmt::format("cannot read PNG: out of memory for {}x{} pixels", h.width,
+                                      h.height));
+    }
     for (png_uint_32 y = 0; y < h.height; ++y)
         rows[y] = reinterpret_cast<png_bytep>(out.samples.data() + y * row_samples);
     if (!png_finish_read(state, rows.data())) return fail(path, png_error_text(state));
