@@ -598,6 +598,17 @@ TEST_CASE("environment: eval / pdf averages to the map's integral", "[texture]")
     }
 }
 
+TEST_CASE("environment: a grey image gives grey radiance, columns from -x to +x", "[texture]") {
+    // two columns: u in [0, 0.5) holds -x (u = 0.25), u in [0.5, 1) holds +x (u = 0.75)
+    const auto map = make_environment_map(grey_texture(2, 1, {1.0f, 3.0f}), 2.0f);
+    REQUIRE(map);
+    CHECK(eval_environment(*map, {-1, 0, 0}) == glm::vec3(2.0f));
+    CHECK(eval_environment(*map, {1, 0, 0}) == glm::vec3(6.0f));
+    // probabilities 1 : 3 over two halves of the sphere (2 pi sr each)
+    CHECK(environment_pdf(*map, {-1, 0.3f, 0}) == Approx(0.25 / (2.0 * kPi)));
+    CHECK(environment_pdf(*map, {1, -0.3f, 0}) == Approx(0.75 / (2.0 * kPi)));
+}
+
 TEST_CASE("environment: bad scales and radiance are errors naming the image", "[texture]") {
     const ImageTexture image = rgb_texture(4, 2, [](int, int) { return glm::vec3(1e19f); });
     for (const float scale : {-1.0f, kNaN, kInf}) {
