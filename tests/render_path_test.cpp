@@ -13,16 +13,19 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <numbers>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
 #include <glm/geometric.hpp>
 
+#include "common/image/image_io.h"
 #include "common/image/metrics.h"
 #include "render/camera/scene_camera.h"
 #include "render/frame/renderer.h"
@@ -608,4 +611,212 @@ TEST_CASE("path tracing converges as 1 / spp on the Cornell box", "[render][path
     CAPTURE(slope, std::exp(ys.front()), std::exp(ys.back()));
     CHECK(slope < -0.85);
     CHECK(slope > -1.15);
+}
+
+// --- textures and environment maps ------------------------------------------------------------
+
+namespace {
+
+// A linear EXR image file in the test's folder (EXR textures are read linear, exactly).
+std::string write_exr(const std::string& name, int width, int height,
+                      const std::function<glm::vec3(int, int)>& texel) {
+    image::Image im = image::make_image(width, height);
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) im.at(x, y) = texel(x, y);
+    const fs::path path = temp_dir() / name;
+    REQUIRE(image::write_image(path.string(), im));
+    return path.string();
+}
+
+}  // namespace
+
+TEST_CASE("textures: an albedo map colours a diffuse quad texel by texel", "[render][path]") {
+    // A 2 x 1 EXR texture (left texel red, right texel blue) on a unit quad facing +z, under a
+    // uniform environment of radiance 1; the Whitted integrator's environment sample is exact
+    // for an unoccluded diffuse surface: L = albedo * scale. A narrow camera looks at a point
+    // a quarter in from each side (the texel centres, where bilinear filtering is the texel).
+    const std::string tex = write_exr("two.exr", 2, 1, [](int x, int) {
+        return x == 0 ? glm::vec3(0.8f, 0.1f, 0.1f) : glm::vec3(0.1f, 0.2f, 0.9f);
+    });
+    for (const double u : {0.25, 0.75}) {
+        CAPTURE(u);
+        const std::string x = fmt::format("{}", u - 0.5);
+        const Scene scene =
+            parse(narrow_camera("[" + x + ", 0, 2]", "[" + x + ", 0, 0]", 0.5, 2, 4) +
+                  R"(, "materials": {"t": {"type": "diffuse", "albedo": {"texture": ")" + tex +
+                  R"(", "scale": 0.5}}},
+               "shapes": [{"type": "quad", "corner": [-0.5, -0.5, 0], "edge_u": [1, 0, 0],
+                           "edge_v": [0, 1, 0], "material": "t"}],
+               "lights": [{"type": "environment", "radiance": 1}]})");
+        REQUIRE(scene.textures.size() == 1);
+        const ImageMean m = image_mean(render_scene(scene));
+        const glm::dvec3 expected =
+            0.5 * (u < 0.5 ? glm::dvec3(0.8, 0.1, 0.1) : glm::dvec3(0.1, 0.2, 0.9));
+        CHECK(m.rgb.x == Approx(expected.x).margin(1e-3));  // the camera sees 2 mm of it
+        CHECK(m.rgb.y == Approx(expected.y).margin(1e-3));  // the camera sees 2 mm of it
+        CHECK(m.rgb.z == Approx(expected.z).margin(1e-3));  // the camera sees 2 mm of it
+    }
+}
+
+TEST_CASE("textures: a normal map bends the shading normal in the hit's tangent frame",
+          "[render][path]") {
+    // A quad facing +z (dpdu = +x, dp/dv = +y) with a constant normal map n_t = (sin a, 0, cos a)
+    // under a distant light straight along +z (a direction, E = 2): a diffuse surface shades
+    // as albedo / pi * E * cos a. Tilting toward +y instead (n_t = (0, sin a, cos a)) gives the
+    // same; a light from +x at 45 degrees sees cos(45 - a) with the tilt toward +x.
+    const double a = 30.0 * kPi / 180.0;
+    const auto stored = [](double c) { return static_cast<float>((c + 1.0) / 2.0); };
+    const std::string toward_x = write_exr("nx.exr", 4, 4, [&](int, int) {
+        return glm::vec3(stored(std::sin(a)), stored(0.0), stored(std::cos(a)));
+    });
+    struct Case {
+        std::string map;
+        double light_angle;  // from +z toward +x
+        double expected_cos;
+    };
+    for (const Case& c :
+         {Case{toward_x, 0.0, std::cos(a)}, Case{toward_x, kPi / 4, std::cos(kPi / 4 - a)},
+          Case{toward_x, -kPi / 4, std::cos(kPi / 4 + a)}}) {
+        CAPTURE(c.light_angle);
+        const Scene scene =
+            parse(narrow_camera("[0, 0, 2]", "[0, 0, 0]", 0.5, 2, 4) +
+                  fmt::format(R"(, "render": {{"integrator": "path", "max_depth": 1}},
+               "materials": {{"t": {{"type": "diffuse", "albedo": 0.5, "normal_map": "{}"}}}},
+               "shapes": [{{"type": "quad", "corner": [-0.5, -0.5, 0], "edge_u": [1, 0, 0],
+                           "edge_v": [0, 1, 0], "material": "t"}}],
+               "lights": [{{"type": "distant", "direction": [{}, 0, {}], "irradiance": 2,
+                           "angle_deg": 0}}]}})",
+                              c.map, std::sin(c.light_angle), std::cos(c.light_angle)));
+        const ImageMean m = image_mean(render_scene(scene));
+        CHECK(m.luminance == Approx(0.5 / kPi * 2.0 * c.expected_cos).epsilon(1e-3));
+    }
+}
+
+TEST_CASE(
+    "environment maps: seen by camera rays where the mapping puts them, turned by "
+    "rotate_deg",
+    "[render][path]") {
+    // An 8 x 4 map, black but for one texel column (u in [0.75, 0.875): azimuth +pi/2 .. 3pi/4
+    // from -z toward +x, the row just above the horizon) of radiance 5. A camera looking
+    // at that azimuth, 22.5 degrees up, sees it. Turned by 90 degrees about +y (right-handed:
+    // counter-clockwise seen from above, -z toward -x) it moves 90 degrees toward -z.
+    const std::string map = write_exr("env.exr", 8, 4, [](int x, int y) {
+        return x == 6 && y == 1 ? glm::vec3(5.0f) : glm::vec3(0.0f);
+    });
+    const double az = 0.5 * kPi + 0.0625 * 2 * kPi;  // the texel's middle azimuth
+    const double el = 0.125 * kPi;                   // the middle of its row (45 .. 0 degrees up)
+    const auto dir = [&](double azimuth) {
+        return fmt::format("[{}, {}, {}]", std::sin(azimuth) * std::cos(el), std::sin(el),
+                           -std::cos(azimuth) * std::cos(el));
+    };
+    for (const auto& [rotate, azimuth, expected] : std::vector<std::tuple<double, double, double>>{
+             {0.0, az, 5.0}, {0.0, az + kPi, 0.0}, {90.0, az - 0.5 * kPi, 5.0}, {90.0, az, 0.0}}) {
+        CAPTURE(rotate, azimuth);
+        const Scene scene = parse(narrow_camera("[0, 0, 0]", dir(azimuth), 0.5, 2, 4) +
+                                  fmt::format(R"(, "render": {{"integrator": "path"}},
+            "lights": [{{"type": "environment", "map": "{}", "rotate_deg": {}}}]}})",
+                                              map, rotate));
+        CHECK(image_mean(render_scene(scene)).luminance == Approx(expected).margin(1e-6));
+    }
+}
+
+TEST_CASE("environment maps: luminance sampling gives cosine sampling's image with less noise",
+          "[render][path]") {
+    // A diffuse sphere under the generated city-at-night map (scenes/textures/city-night.exr:
+    // small bright lamps and windows on a dark sky). Direct light only (depth 1), under both
+    // integrators: the means agree within noise, and importance sampling by luminance has a
+    // smaller variance than cosine-weighted sampling.
+    const std::string map = "scenes/textures/city-night.exr";
+    REQUIRE(fs::exists(map));
+    const std::string integrator = GENERATE(std::string("path"), std::string("whitted"));
+    CAPTURE(integrator);
+    const auto scene = [&](const std::string& sampling) {
+        return parse(narrow_camera("[0, 0, 3]", "[0, 0, 0]", 80, 12, 64) +
+                     fmt::format(R"(, "render": {{"integrator": "{}", "max_depth": 1}},
+            "materials": {{"white": {{"type": "diffuse", "albedo": 0.8}}}},
+            "shapes": [{{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "white"}}],
+            "lights": [{{"type": "environment", "map": "{}", "sampling": "{}"}}]}})",
+                                 integrator, fs::absolute(map).string(), sampling));
+    };
+    const ImageMean lum = image_mean(render_scene(scene("luminance")));
+    const ImageMean cos = image_mean(render_scene(scene("cosine")));
+    CAPTURE(lum.luminance, cos.luminance, std::sqrt(lum.variance), std::sqrt(cos.variance));
+    CHECK(std::abs(lum.luminance - cos.luminance) < 4.5 * std::sqrt(lum.variance + cos.variance));
+    CHECK(lum.variance < cos.variance);
+    CHECK(lum.luminance > 0.0);
+}
+
+TEST_CASE("scene file: textures and environment maps", "[render][path]") {
+    const std::string tex = write_exr("grey.exr", 2, 2, [](int, int) { return glm::vec3(0.5f); });
+    const std::string camera = R"({"camera": {"type": "pinhole"})";
+    const Scene s = parse(camera + R"(, "materials": {
+            "a": {"type": "diffuse", "albedo": {"texture": ")" +
+                          tex + R"("}},
+            "b": {"type": "principled", "base_color": {"texture": ")" +
+                          tex + R"(", "scale": 0.5},
+                  "roughness": {"texture": ")" +
+                          tex + R"(", "channel": 1},
+                  "metallic": {"texture": ")" +
+                          tex + R"(", "channel": 2, "scale": 0.5},
+                  "normal_map": ")" +
+                          tex + R"("}},
+        "lights": [{"type": "environment", "map": ")" +
+                          tex + R"(", "scale": 2, "rotate_deg": 45}]})");
+    // one file, one decoding (EXR is linear whatever is asked): one texture
+    CHECK(s.textures.size() == 1);
+    const auto named = [&](const std::string& name) -> const Material& {
+        for (const Material& m : s.materials)
+            if (m.name == name) return m;
+        FAIL("no material " << name);
+        return s.materials[0];
+    };
+    CHECK(named("a").albedo_map == 0);
+    CHECK(named("a").albedo.x == 1.0f);
+    CHECK(named("b").albedo.x == 0.5f);
+    CHECK(named("b").roughness_channel == 1);
+    CHECK(named("b").metallic_channel == 2);
+    CHECK(named("b").metallic == 0.5f);
+    CHECK(named("b").normal_map == 0);
+    const auto& env = std::get<EnvironmentLight>(s.lights[0]);
+    REQUIRE(env.map);
+    CHECK(env.scale == 2.0f);
+    CHECK(env.rotate_deg == 45.0);
+
+    CHECK_THAT(error_of(camera + R"(, "materials": {"a": {"type": "diffuse",
+                                    "albedo": {"texture": "no-such.png"}}}})"),
+               Contains("materials.a.albedo.texture") && Contains("no-such.png"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"a": {"type": "diffuse",
+                                    "albedo": {"texture": ")" +
+                        tex + R"(", "decoding": "gamma"}}}})"),
+               Contains("materials.a.albedo.decoding"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"a": {"type": "diffuse",
+                                    "albedo": {"file": ")" +
+                        tex + R"("}}}})"),
+               Contains("materials.a.albedo") && Contains("file"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"a": {"type": "principled",
+                                    "roughness": {"texture": ")" +
+                        tex + R"(", "channel": 3}}}})"),
+               Contains("materials.a.roughness.channel"));
+    CHECK_THAT(error_of(camera + R"(, "materials": {"a": {"type": "diffuse",
+                                    "normal_map": "missing.exr"}}})"),
+               Contains("materials.a.normal_map") && Contains("missing.exr"));
+    const fs::path not_image = temp_dir() / "not-image.png";
+    std::ofstream(not_image) << "hello";
+    CHECK_THAT(error_of(camera + R"(, "materials": {"a": {"type": "diffuse",
+                                    "albedo": {"texture": ")" +
+                        not_image.string() + R"("}}}})"),
+               Contains("materials.a.albedo.texture") && Contains("not-image.png"));
+    CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "radiance": 1,
+                                    "map": ")" +
+                        tex + R"("}]})"),
+               Contains("lights[0].map") && Contains("not both"));
+    CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "radiance": 1,
+                                    "rotate_deg": 10}]})"),
+               Contains("lights[0].rotate_deg"));
+    CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "map": ")" + tex +
+                        R"(", "sampling": "uniform"}]})"),
+               Contains("lights[0].sampling") && Contains("luminance"));
+    CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "map": ")" + tex +
+                        R"(", "scale": -1}]})"),
+               Contains("lights[0].scale"));
 }

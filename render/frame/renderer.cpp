@@ -1,5 +1,6 @@
 #include "render/frame/renderer.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -156,6 +157,14 @@ tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCa
             error = built.error();
     });
     if (!geometry) return tl::unexpected(error);
+    // spheres' lat-long uv costs two arctangents a hit: only where a material reads a texture
+    geometry->sphere_texture_coordinates =
+        std::any_of(scene.materials.begin(), scene.materials.end(),
+                    [](const Material& m) { return m.textured(); });
+    // spheres' lat-long uv costs two arctangents a hit: only where a material reads a texture
+    geometry->sphere_texture_coordinates =
+        std::any_of(scene.materials.begin(), scene.materials.end(),
+                    [](const Material& m) { return m.textured(); });
     Integrator integrator = make_integrator(scene, *geometry);
     std::atomic<std::uint64_t> untraceable_rays{0};
     integrator.untraceable_rays = &untraceable_rays;

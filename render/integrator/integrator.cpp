@@ -142,6 +142,20 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 break;
             }
             case LightKind::environment: {
+                if (light.map && !light.cosine) {  // by the map's luminance: L cos / pdf
+                    const EnvironmentSample es =
+                        sample_environment(*light.map, samples.uniform(d), samples.uniform(d + 1));
+                    const glm::vec3 wi = light.from_map * es.wi;
+                    const float cos_s = glm::dot(n_s, wi);
+                    if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f || !(es.pdf > 0.0f)) break;
+                    ++rays;
+                    if (occluded(in, origin, wi, kInfinity)) break;
+                    float tr = 1.0f;
+                    if constexpr (kMedia)
+                        tr = shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i);
+                    sum += es.radiance * (tr * cos_s / es.pdf);
+                    break;
+                }
                 // cosine-weighted hemisphere: L cos / (cos / pi) = pi L
                 const float r = std::sqrt(samples.uniform(d));
                 const float phi = 2.0f * kPi * samples.uniform(d + 1);
@@ -152,13 +166,14 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 if (glm::dot(n_g, wi) <= 0.0f) break;
                 ++rays;
                 if (occluded(in, origin, wi, kInfinity)) break;
+                const glm::vec3 l = light.map ? environment_radiance(light, wi) : light.emission;
                 if constexpr (kMedia) {
-                    sum += light.emission *
-                           (shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i) *
-                            kPi);
+                    sum +=
+                        l * (shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i) *
+                             kPi);
                     break;
                 }
-                sum += light.emission * kPi;
+                sum += l * kPi;
                 break;
             }
         }
@@ -188,6 +203,8 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
     Integrator in;
     in.geometry = &geometry;
     in.materials = scene.materials;
+    for (Material& m : in.materials) m.name.clear();  // a textured hit copies its material
+    in.textures = scene.textures;
     attach_albedo_tables(in.materials, in.albedo_tables);
     in.max_depth = scene.render.max_depth;
     in.path = scene.render.integrator == IntegratorKind::path;
@@ -215,6 +232,16 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
             l.kind = LightKind::environment;
             l.emission = e->radiance;
             in.environment = e->radiance;
+            if (e->map) {
+                l.map = e->map.get();
+                const double a = glm::radians(e->rotate_deg);
+                // from_map: a rotation by a about +y (right-handed: +z toward +x for a > 0)
+                l.from_map = glm::mat3(glm::dmat3(std::cos(a), 0.0, -std::sin(a), 0.0, 1.0, 0.0,
+                                                  std::sin(a), 0.0, std::cos(a)));
+                l.to_map = glm::transpose(l.from_map);
+                l.cosine = e->sampling == EnvironmentSampling::cosine;
+                in.environment_map = static_cast<int>(in.lights.size());
+            }
         } else if (const auto* spot = std::get_if<SpotLight>(&light)) {
             l.kind = LightKind::spot;
             l.position = glm::vec3(spot->position);
@@ -280,7 +307,9 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
                 return result + throughput * scattered;
         }
         if (hit.geom_id == RTC_INVALID_GEOMETRY_ID) {
-            result += throughput * in.environment;
+            result += throughput * (in.environment_map >= 0
+                                        ? environment_radiance(in.lights[in.environment_map], d)
+                                        : in.environment);
             if (in.discs) result += throughput * distant_discs(in.lights, d);
             return result;
         }
@@ -292,13 +321,14 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
                 result += throughput * light.emission;
             return result;
         }
+        Material textured;  // the material's values at the hit, where it has textures
+        const Material& m = textured_material(in.materials[s.material], in.textures, s, textured);
         // two-sided surfaces: shade the side the ray arrives on
         const bool entering = !(glm::dot(s.n_geometric, d) > 0.0f);
         if (!entering) {
             s.n_geometric = -s.n_geometric;
             s.n_shading = -s.n_shading;
         }
-        const Material& m = in.materials[s.material];
         const std::uint32_t dim =
             sampling::dim::first_integrator + static_cast<std::uint32_t>(bounce) * in.stride;
         if (m.kind == MaterialKind::emissive) {

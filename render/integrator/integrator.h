@@ -39,12 +39,15 @@
 
 #include <embree3/rtcore.h>
 #include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 #include "render/frame/sample_stream.h"
 #include "render/integrator/emitters.h"
+#include "render/integrator/textures.h"
 #include "render/scene/embree_scene.h"
 #include "render/scene/scene.h"
+#include "render/texture/environment_map.h"
 
 namespace lensbake::render {
 
@@ -64,7 +67,17 @@ struct LightData {
     // point, spot: intensity W/sr; distant: irradiance W/m^2 when a delta (one_minus_cos 0),
     // else the disc's radiance; others: radiance W/(m^2 sr)
     glm::vec3 emission{0.0f};
+    // environment with a map (render/texture/environment_map.h; null: the constant emission):
+    // scene direction d looks up to_map * d; a map direction w is scene direction from_map * w
+    const EnvironmentMap* map = nullptr;
+    glm::mat3 to_map{1.0f}, from_map{1.0f};
+    bool cosine = false;  // sample the map cosine-weighted about the normal, not by luminance
 };
+
+// The environment's radiance toward scene direction d (the light is an environment).
+inline glm::vec3 environment_radiance(const LightData& l, const glm::vec3& d) {
+    return l.map ? eval_environment(*l.map, l.to_map * d) : l.emission;
+}
 
 // A spot light's intensity factor toward a direction whose cosine with the axis is c: pbrt's
 // smoothstep from cos_outer (0) to cos_inner (1).
@@ -96,6 +109,8 @@ struct Integrator {
     std::uint32_t stride = 2;  // random dimensions per bounce (sample_stream.h)
     bool path = false;         // path_radiance, not radiance
     bool discs = false;        // a distant light with a disc: rays that leave the scene see it
+    int environment_map = -1;  // the light index of an environment with a map (rays that leave
+                               // the scene look it up), or -1
     // Last, so that the fields above keep their offsets: radiance<false> is then the code of a
     // renderer without volumes, instruction for instruction (docs/BENCHMARKS.md, "Volumes").
     const Media* media = nullptr;  // the scene's volumes; null: none (use radiance<false>)
@@ -106,6 +121,7 @@ struct Integrator {
     EmitterSet emitters;
     // the principled materials' layer albedo tables, one per index (materials point into them)
     std::vector<std::shared_ptr<const SpecularAlbedoTable>> albedo_tables;
+    TextureList textures;  // the scene's image textures (materials' maps index them)
 };
 
 // Embree asserts, and the process aborts, on a ray with a NaN or a coordinate beyond its

@@ -112,6 +112,15 @@ LightSample sample_light(const LightData& light, const glm::vec3& p, const glm::
             break;
         }
         case LightKind::environment: {
+            if (light.map && !light.cosine) {  // by the map's luminance
+                const EnvironmentSample es = sample_environment(*light.map, u0, u1);
+                if (!(es.pdf > 0.0f)) return s;
+                s.wi = light.from_map * es.wi;
+                s.pdf = es.pdf;
+                s.value = es.radiance / es.pdf;
+                s.to_infinity = true;
+                break;
+            }
             const float r = std::sqrt(u0);
             const float phi = 2.0f * kPi * u1;
             glm::vec3 t, b;
@@ -120,7 +129,7 @@ LightSample sample_light(const LightData& light, const glm::vec3& p, const glm::
             s.wi = (r * std::cos(phi)) * t + (r * std::sin(phi)) * b + z * n;
             if (!(z > 0.0f)) return s;
             s.pdf = z / kPi;
-            s.value = light.emission / s.pdf;
+            s.value = environment_radiance(light, s.wi) / s.pdf;
             s.to_infinity = true;
             break;
         }
@@ -155,6 +164,7 @@ float light_pdf(const LightData& light, const glm::vec3& from, const glm::vec3& 
             return 1.0f / (2.0f * kPi * (sin2_max / (1.0f + cos_max)));
         }
         case LightKind::environment:
+            if (light.map && !light.cosine) return environment_pdf(*light.map, light.to_map * d);
             return std::max(0.0f, glm::dot(n, d)) / kPi;
     }
     return 0.0f;
@@ -198,7 +208,10 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
                         ? 1.0f
                         : power_heuristic(previous.pdf,
                                           light_pdf(light, previous.p, previous.n, d, kInfinity));
-                result += throughput * light.emission * w;
+                const glm::vec3 l = light.kind == LightKind::environment
+                                        ? environment_radiance(light, d)
+                                        : light.emission;
+                result += throughput * l * w;
             }
             return result;
         }
@@ -215,12 +228,13 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
             }
             return result;
         }
+        Material textured;  // the material's values at the hit, where it has textures
+        const Material& m = textured_material(in.materials[s.material], in.textures, s, textured);
         const bool entering = glm::dot(s.n_geometric, d) < 0.0f;
         if (!entering) {  // shade the side the ray arrives on
             s.n_geometric = -s.n_geometric;
             s.n_shading = -s.n_shading;
         }
-        const Material& m = in.materials[s.material];
         if (m.kind == MaterialKind::emissive) {
             float w = 1.0f;
             if (!previous.delta && !in.emitters.empty())

@@ -19,6 +19,8 @@
 
 namespace lensbake::render {
 
+struct ImageTexture;  // render/texture/image_texture.h
+
 enum class MaterialKind { diffuse, mirror, glossy, emissive, dielectric, conductor, principled };
 
 inline constexpr config::NameTable<MaterialKind, 7> kMaterialKindNames{{
@@ -53,6 +55,17 @@ struct Material {
     // principled: the directional albedo of its specular layer (set by the integrator, which
     // owns the table; null in a scene as read)
     const SpecularAlbedoTable* specular_albedo = nullptr;
+    // Image textures (indices into Scene::textures, -1: none), looked up at a hit's uv:
+    // albedo_map times albedo (the diffuse reflectance; principled: the base colour), and
+    // roughness and metallic from one channel of theirs; normal_map: a tangent-space normal map
+    // (render/integrator/textures.h).
+    int albedo_map = -1;
+    int roughness_map = -1, roughness_channel = 0;
+    int metallic_map = -1, metallic_channel = 0;
+    int normal_map = -1;
+    bool textured() const {
+        return albedo_map >= 0 || roughness_map >= 0 || metallic_map >= 0 || normal_map >= 0;
+    }
     bool specular() const { return kind == MaterialKind::mirror || kind == MaterialKind::glossy; }
 };
 
@@ -101,8 +114,25 @@ struct SphereLight {
     glm::vec3 radiance{0.0f};
 };
 
+struct EnvironmentMap;  // render/texture/environment_map.h
+
+// How an environment map is sampled for direct light: by its luminance (importance sampling),
+// or cosine-weighted about the normal as a constant environment is (to compare the two).
+enum class EnvironmentSampling { luminance, cosine };
+
+inline constexpr config::NameTable<EnvironmentSampling, 2> kEnvironmentSamplingNames{{
+    {EnvironmentSampling::luminance, "luminance"},
+    {EnvironmentSampling::cosine, "cosine"},
+}};
+
 struct EnvironmentLight {
-    glm::vec3 radiance{0.0f};  // constant, from every direction
+    glm::vec3 radiance{0.0f};  // constant, from every direction (no map)
+    // or a lat-long HDR image (radiance = its texels times scale), turned rotate_deg about +y
+    std::string map_file;
+    std::shared_ptr<const EnvironmentMap> map;
+    float scale = 1.0f;
+    double rotate_deg = 0.0;
+    EnvironmentSampling sampling = EnvironmentSampling::luminance;
 };
 
 // A point light that shines in a cone: pbrt's spot light (intensity on the axis, a smoothstep
@@ -197,7 +227,8 @@ struct Scene {
     std::vector<Shape> shapes;
     std::vector<Light> lights;
     std::vector<TriangleMesh> meshes;  // each OBJ file once, however often it is used
-    std::vector<Volume> volumes;       // participating media; empty: none (no volume code runs)
+    std::vector<std::shared_ptr<const ImageTexture>> textures;  // each (file, decoding) once
+    std::vector<Volume> volumes;  // participating media; empty: none (no volume code runs)
 };
 
 }  // namespace lensbake::render

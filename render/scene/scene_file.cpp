@@ -11,6 +11,9 @@
 
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
+#include "render/texture/environment_map.h"
+#include "render/texture/image_texture.h"
+#include "render/texture/texture_cache.h"
 #include "render/volume/grid.h"
 
 namespace lensbake::render {
@@ -38,7 +41,85 @@ struct Reader {
     Scene scene;
     std::string dir;                          // the scene file's folder
     std::map<std::string, int> mesh_of_file;  // resolved path -> Scene::meshes index
+    TextureCache texture_cache;               // each (file, decoding) read once
     std::string error;
+
+    // The Scene::textures index of an image file (read on its first use).
+    int texture_index(JsonFields& f, std::string_view key, const std::string& path,
+                      TextureDecoding decoding) {
+        auto loaded = texture_cache.load(path, decoding);
+        if (!loaded) {
+            f.fail(key, loaded.error());
+            return -1;
+        }
+        for (std::size_t i = 0; i < scene.textures.size(); ++i)
+            if (scene.textures[i] == *loaded) return static_cast<int>(i);
+        scene.textures.push_back(*loaded);
+        return static_cast<int>(scene.textures.size()) - 1;
+    }
+
+    // {"texture": FILE, "decoding": ..., "channel": C, "scale": ...}: the map's index, its
+    // channel and its scale (what the texels are multiplied by) read from an object at `key`.
+    struct TextureRef {
+        int map = -1;
+        int channel = 0;
+        glm::dvec3 scale{1.0};
+    };
+    TextureRef texture_ref(JsonFields& f, std::string_view key, TextureDecoding decoding,
+                           bool colour) {
+        TextureRef ref;
+        JsonFields t = f.object(key);
+        if (!f.ok() || !t.valid()) return ref;
+        const std::string file = t.required_file("texture", dir);
+        if (const auto d = t.choice("decoding", kTextureDecodingNames, decoding)) decoding = *d;
+        if (colour) {
+            ref.scale = t.color("scale", glm::dvec3(1.0), 1.0);
+        } else {
+            ref.scale = glm::dvec3(t.fraction("scale", 1.0));
+            ref.channel = t.integer("channel", 0, 0, 2);
+        }
+        if (t.ok()) ref.map = texture_index(t, "texture", file, decoding);
+        if (!set_error(t.finish())) ref.map = -1;
+        return ref;
+    }
+
+    bool is_object(JsonFields& f, std::string_view key) {
+        const json* v = f.has(key) ? f.get(key) : nullptr;
+        return v && v->is_object();
+    }
+
+    // A colour in [0, 1], or an image texture ({"texture": ...}, sRGB unless told) whose texels
+    // are multiplied by its "scale".
+    glm::vec3 color_or_texture(JsonFields& f, std::string_view key, glm::dvec3 fallback, int& map) {
+        if (!is_object(f, key)) return to_float(f.color(key, fallback, 1.0));
+        const TextureRef ref = texture_ref(f, key, TextureDecoding::srgb, true);
+        map = ref.map;
+        return to_float(ref.scale);
+    }
+
+    // A fraction in [0, 1], or one channel of an image texture (linear unless told).
+    float fraction_or_texture(JsonFields& f, std::string_view key, double fallback, int& map,
+                              int& channel) {
+        if (!is_object(f, key)) return static_cast<float>(f.fraction(key, fallback));
+        const TextureRef ref = texture_ref(f, key, TextureDecoding::linear, false);
+        map = ref.map;
+        channel = ref.channel;
+        return static_cast<float>(ref.scale.x);
+    }
+
+    // "normal_map": FILE or {"texture": FILE}: a tangent-space normal map (linear).
+    void normal_map(JsonFields& f, Material& m) {
+        if (!f.has("normal_map")) return;
+        if (is_object(f, "normal_map")) {
+            JsonFields t = f.object("normal_map");
+            const std::string file = t.required_file("texture", dir);
+            if (t.ok()) m.normal_map = texture_index(t, "texture", file, TextureDecoding::linear);
+            set_error(t.finish());
+            return;
+        }
+        const std::string file = f.required_file("normal_map", dir);
+        if (f.ok()) m.normal_map = texture_index(f, "normal_map", file, TextureDecoding::linear);
+    }
 
     bool set_error(const tl::expected<void, std::string>& r) {
         if (!r && error.empty()) error = r.error();
@@ -61,16 +142,19 @@ struct Reader {
                 m.kind = *kind;
             switch (m.kind) {
                 case MaterialKind::diffuse:
-                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.8), 1.0));
+                    m.albedo = color_or_texture(f, "albedo", glm::dvec3(0.8), m.albedo_map);
                     break;
                 case MaterialKind::mirror:
                     m.tint = to_float(f.color("tint", glm::dvec3(1.0), 1.0));
-                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.0), 1.0));
+                    m.albedo = color_or_texture(f, "albedo", glm::dvec3(0.0), m.albedo_map);
                     break;
                 case MaterialKind::glossy:
                     m.tint = to_float(f.color("tint", glm::dvec3(1.0), 1.0));
-                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.0), 1.0));
-                    if (const json* r = f.get("roughness")) {
+                    m.albedo = color_or_texture(f, "albedo", glm::dvec3(0.0), m.albedo_map);
+                    if (is_object(f, "roughness")) {
+                        m.roughness = fraction_or_texture(f, "roughness", 1.0, m.roughness_map,
+                                                          m.roughness_channel);
+                    } else if (const json* r = f.get("roughness")) {
                         if (r->is_number() && r->get<double>() > 0.0 && r->get<double>() <= 1.0)
                             m.roughness = r->get<float>();
                         else
@@ -83,7 +167,7 @@ struct Reader {
                     break;
                 case MaterialKind::emissive:
                     m.radiance = to_float(f.required_color("radiance", kMaxEmission));
-                    m.albedo = to_float(f.color("albedo", glm::dvec3(0.0), 1.0));
+                    m.albedo = color_or_texture(f, "albedo", glm::dvec3(0.0), m.albedo_map);
                     break;
                 case MaterialKind::dielectric:
                     m.ior = static_cast<float>(f.number_in("ior", 1.5, kIndexOfRefraction));
@@ -93,12 +177,15 @@ struct Reader {
                     read_conductor(f, m);
                     break;
                 case MaterialKind::principled:
-                    m.albedo = to_float(f.color("base_color", glm::dvec3(0.8), 1.0));
-                    m.metallic = static_cast<float>(f.fraction("metallic", 0.0));
-                    m.roughness = static_cast<float>(f.fraction("roughness", 0.5));
+                    m.albedo = color_or_texture(f, "base_color", glm::dvec3(0.8), m.albedo_map);
+                    m.metallic =
+                        fraction_or_texture(f, "metallic", 0.0, m.metallic_map, m.metallic_channel);
+                    m.roughness = fraction_or_texture(f, "roughness", 0.5, m.roughness_map,
+                                                      m.roughness_channel);
                     m.ior = static_cast<float>(f.number_in("ior", 1.5, kIndexOfRefraction));
                     break;
             }
+            if (m.kind != MaterialKind::emissive) normal_map(f, m);
             if (m.specular() && f.ok()) {
                 const glm::vec3 sum = m.albedo + m.tint;
                 if (sum.x > 1.0f || sum.y > 1.0f || sum.z > 1.0f)
@@ -112,7 +199,7 @@ struct Reader {
     }
 
     // A metal: measured (eta and k per channel) or an artist's colour, smooth or rough.
-    static void read_conductor(JsonFields& f, Material& m) {
+    void read_conductor(JsonFields& f, Material& m) {
         const bool measured = f.has("eta") || f.has("k");
         if (f.has("color") && measured) {
             f.fail("color",
@@ -129,7 +216,8 @@ struct Reader {
             m.tint = to_float(f.required_color("color", 1.0));
             m.conductor_schlick = true;
         }
-        m.roughness = static_cast<float>(f.fraction("roughness", 0.0));
+        m.roughness =
+            fraction_or_texture(f, "roughness", 0.0, m.roughness_map, m.roughness_channel);
     }
 
     int material(JsonFields& f) {
@@ -343,9 +431,7 @@ struct Reader {
                 }
                 case 3: {
                     EnvironmentLight l;
-                    const glm::dvec3 radiance = f.required_color("radiance", kMaxEmission);
-                    l.radiance = to_float(radiance);
-                    add_emission(f, "radiance", radiance);
+                    read_environment(f, l);
                     if (environment && f.ok())
                         f.fail("type", "only one environment light is allowed");
                     environment = true;
@@ -385,6 +471,43 @@ struct Reader {
             }
             set_error(f.finish());
         }
+    }
+
+    // An environment: a constant radiance, or a lat-long map (render/texture/environment_map.h).
+    void read_environment(JsonFields& f, EnvironmentLight& l) {
+        if (f.has("map") && f.has("radiance")) {
+            f.fail("map", "give radiance (a constant) or map (an image), not both");
+            return;
+        }
+        if (!f.has("map")) {
+            const glm::dvec3 radiance = f.required_color("radiance", kMaxEmission);
+            l.radiance = to_float(radiance);
+            add_emission(f, "radiance", radiance);
+            for (const char* key : {"scale", "rotate_deg", "sampling"})
+                if (f.has(key) && f.ok()) f.fail(key, "only an environment map takes this key");
+            return;
+        }
+        l.map_file = f.required_file("map", dir);
+        l.scale = static_cast<float>(f.number_in("scale", 1.0, {0.0, kMaxEmission, false, ""}));
+        l.rotate_deg = f.number_in("rotate_deg", 0.0, {-360.0, 360.0, false, "deg"});
+        if (const auto sampling =
+                f.choice("sampling", kEnvironmentSamplingNames, EnvironmentSampling::luminance))
+            l.sampling = *sampling;
+        if (!f.ok()) return;
+        auto image = texture_cache.load(l.map_file, TextureDecoding::linear);
+        if (!image) {
+            f.fail("map", image.error());
+            return;
+        }
+        auto map = make_environment_map(**image, l.scale);
+        if (!map) {
+            f.fail("map", map.error());
+            return;
+        }
+        float brightest = 0.0f;
+        for (const glm::vec3& c : map->radiance) brightest = std::max({brightest, c.x, c.y, c.z});
+        add_emission(f, "scale", glm::dvec3(brightest));
+        l.map = std::make_shared<const EnvironmentMap>(std::move(*map));
     }
 
     // A required direction, normalised; not zero.

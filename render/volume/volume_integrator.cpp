@@ -121,8 +121,9 @@ glm::vec3 scattered_direct_light(const Integrator& in, const glm::vec3& p, const
                     optics.phase, optics.g, d, samples.uniform(dl), samples.uniform(dl + 1));
                 ++rays;
                 if (occluded(in, p, wi, kInfinity)) break;
-                sum += light.emission * transmittance(*in.media, p, wi, kInfinity, samples,
-                                                      shadow_stream(in, bounce, i));
+                sum += environment_radiance(light, wi) *
+                       transmittance(*in.media, p, wi, kInfinity, samples,
+                                     shadow_stream(in, bounce, i));
                 break;
             }
         }
