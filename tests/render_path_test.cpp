@@ -720,12 +720,13 @@ TEST_CASE(
     }
 }
 
-TEST_CASE("environment maps: luminance sampling gives cosine sampling's image with less noise",
+TEST_CASE("environment maps: luminance sampling gives the image of cosine and uniform sampling "
+          "with less noise",
           "[render][path]") {
     // A diffuse sphere under the generated city-at-night map (scenes/textures/city-night.exr:
     // small bright lamps and windows on a dark sky). Direct light only (depth 1), under both
     // integrators: the means agree within noise, and importance sampling by luminance has a
-    // smaller variance than cosine-weighted sampling.
+    // smaller variance than cosine-weighted and uniform sampling.
     const std::string map = "scenes/textures/city-night.exr";
     REQUIRE(fs::exists(map));
     const std::string integrator = GENERATE(std::string("path"), std::string("whitted"));
@@ -739,11 +740,13 @@ TEST_CASE("environment maps: luminance sampling gives cosine sampling's image wi
                                  integrator, fs::absolute(map).string(), sampling));
     };
     const ImageMean lum = image_mean(render_scene(scene("luminance")));
-    const ImageMean cos = image_mean(render_scene(scene("cosine")));
-    CAPTURE(lum.luminance, cos.luminance, std::sqrt(lum.variance), std::sqrt(cos.variance));
-    CHECK(std::abs(lum.luminance - cos.luminance) < 4.5 * std::sqrt(lum.variance + cos.variance));
-    CHECK(lum.variance < cos.variance);
     CHECK(lum.luminance > 0.0);
+    for (const char* other : {"cosine", "uniform"}) {
+        const ImageMean o = image_mean(render_scene(scene(other)));
+        CAPTURE(other, lum.luminance, o.luminance, std::sqrt(lum.variance), std::sqrt(o.variance));
+        CHECK(std::abs(lum.luminance - o.luminance) < 4.5 * std::sqrt(lum.variance + o.variance));
+        CHECK(lum.variance < o.variance);
+    }
 }
 
 TEST_CASE("scene file: textures and environment maps", "[render][path]") {
@@ -814,7 +817,7 @@ TEST_CASE("scene file: textures and environment maps", "[render][path]") {
                                     "rotate_deg": 10}]})"),
                Contains("lights[0].rotate_deg"));
     CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "map": ")" + tex +
-                        R"(", "sampling": "uniform"}]})"),
+                        R"(", "sampling": "importance"}]})"),
                Contains("lights[0].sampling") && Contains("luminance"));
     CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "map": ")" + tex +
                         R"(", "scale": -1}]})"),

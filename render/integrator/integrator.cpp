@@ -142,7 +142,24 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 break;
             }
             case LightKind::environment: {
-                if (light.map && !light.cosine) {  // by the map's luminance: L cos / pdf
+                if (light.map && light.sampling == EnvironmentSampling::uniform) {
+                    // uniform over the sphere: L cos 4 pi
+                    const float z = 1.0f - 2.0f * samples.uniform(d);
+                    const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
+                    const float phi = 2.0f * kPi * samples.uniform(d + 1);
+                    const glm::vec3 wi(r * std::cos(phi), z, r * std::sin(phi));
+                    const float cos_s = glm::dot(n_s, wi);
+                    if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
+                    ++rays;
+                    if (occluded(in, origin, wi, kInfinity)) break;
+                    float tr = 1.0f;
+                    if constexpr (kMedia)
+                        tr = shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i);
+                    sum += environment_radiance(light, wi) * (tr * cos_s * 4.0f * kPi);
+                    break;
+                }
+                if (light.map && light.sampling == EnvironmentSampling::luminance) {
+                    // by the map's luminance: L cos / pdf
                     const EnvironmentSample es =
                         sample_environment(*light.map, samples.uniform(d), samples.uniform(d + 1));
                     const glm::vec3 wi = light.from_map * es.wi;
@@ -239,7 +256,7 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
                 l.from_map = glm::mat3(glm::dmat3(std::cos(a), 0.0, -std::sin(a), 0.0, 1.0, 0.0,
                                                   std::sin(a), 0.0, std::cos(a)));
                 l.to_map = glm::transpose(l.from_map);
-                l.cosine = e->sampling == EnvironmentSampling::cosine;
+                l.sampling = e->sampling;
                 in.environment_map = static_cast<int>(in.lights.size());
             }
         } else if (const auto* spot = std::get_if<SpotLight>(&light)) {

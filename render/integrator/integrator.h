@@ -71,7 +71,7 @@ struct LightData {
     // scene direction d looks up to_map * d; a map direction w is scene direction from_map * w
     const EnvironmentMap* map = nullptr;
     glm::mat3 to_map{1.0f}, from_map{1.0f};
-    bool cosine = false;  // sample the map cosine-weighted about the normal, not by luminance
+    EnvironmentSampling sampling = EnvironmentSampling::luminance;  // how a map is sampled
 };
 
 // The environment's radiance toward scene direction d (the light is an environment).

@@ -112,7 +112,17 @@ LightSample sample_light(const LightData& light, const glm::vec3& p, const glm::
             break;
         }
         case LightKind::environment: {
-            if (light.map && !light.cosine) {  // by the map's luminance
+            if (light.map && light.sampling == EnvironmentSampling::uniform) {
+                const float z = 1.0f - 2.0f * u0;
+                const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
+                const float phi = 2.0f * kPi * u1;
+                s.wi = glm::vec3(r * std::cos(phi), z, r * std::sin(phi));
+                s.pdf = 1.0f / (4.0f * kPi);
+                s.value = environment_radiance(light, s.wi) / s.pdf;
+                s.to_infinity = true;
+                break;
+            }
+            if (light.map && light.sampling == EnvironmentSampling::luminance) {
                 const EnvironmentSample es = sample_environment(*light.map, u0, u1);
                 if (!(es.pdf > 0.0f)) return s;
                 s.wi = light.from_map * es.wi;
@@ -164,7 +174,10 @@ float light_pdf(const LightData& light, const glm::vec3& from, const glm::vec3& 
             return 1.0f / (2.0f * kPi * (sin2_max / (1.0f + cos_max)));
         }
         case LightKind::environment:
-            if (light.map && !light.cosine) return environment_pdf(*light.map, light.to_map * d);
+            if (light.map && light.sampling == EnvironmentSampling::luminance)
+                return environment_pdf(*light.map, light.to_map * d);
+            if (light.map && light.sampling == EnvironmentSampling::uniform)
+                return 1.0f / (4.0f * kPi);
             return std::max(0.0f, glm::dot(n, d)) / kPi;
     }
     return 0.0f;

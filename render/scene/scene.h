@@ -117,12 +117,14 @@ struct SphereLight {
 struct EnvironmentMap;  // render/texture/environment_map.h
 
 // How an environment map is sampled for direct light: by its luminance (importance sampling),
-// or cosine-weighted about the normal as a constant environment is (to compare the two).
-enum class EnvironmentSampling { luminance, cosine };
+// cosine-weighted about the normal as a constant environment is, or uniformly over the sphere
+// (the last two to compare with the first).
+enum class EnvironmentSampling { luminance, cosine, uniform };
 
-inline constexpr config::NameTable<EnvironmentSampling, 2> kEnvironmentSamplingNames{{
+inline constexpr config::NameTable<EnvironmentSampling, 3> kEnvironmentSamplingNames{{
     {EnvironmentSampling::luminance, "luminance"},
     {EnvironmentSampling::cosine, "cosine"},
+    {EnvironmentSampling::uniform, "uniform"},
 }};
 
 struct EnvironmentLight {
