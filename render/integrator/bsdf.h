@@ -311,12 +311,8 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
     const float p_spec = specular_probability(m, cos_o);
     const bool choose_specular = u_lobe < p_spec;
     if (!choose_specular) {  // cosine-weighted hemisphere about n
-        const float r = std::sqrt(u0);
-        const float phi = 2.0f * kPi * u1;
-        glm::vec3 t, b;
-        basis(n, t, b);
-        const float z = std::sqrt(std::max(0.0f, 1.0f - r * r));
-        s.wi = (r * std::cos(phi)) * t + (r * std::sin(phi)) * b + z * n;
+        float cos_i;
+        s.wi = sample_cosine_hemisphere(n, u0, u1, cos_i);
         if (glm::dot(n_g, s.wi) <= 0.0f) return s;
         const Eval e = evaluate(m, n, n_g, wo, s.wi);
         if (!(e.pdf > 0.0f)) return s;

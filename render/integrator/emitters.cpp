@@ -181,12 +181,7 @@ float emitter_pdf(const EmitterSet& set, int e_index, const glm::vec3& from, con
     const float choice = set.pmf[e_index];
     if (e.kind == Emitter::Kind::sphere) {
         const glm::vec3 dc = e.position - from;
-        const float dist2 = glm::dot(dc, dc);
-        const float r2 = e.radius * e.radius;
-        if (dist2 <= r2) return 0.0f;
-        const float sin2_max = r2 / dist2;
-        const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
-        return choice / (2.0f * kPi * (sin2_max / (1.0f + cos_max)));
+        return choice * sphere_light_pdf(glm::dot(dc, dc), e.radius * e.radius);
     }
     const float cos_l = std::abs(glm::dot(n_l, d));
     return cos_l > 0.0f ? choice * t * t / (cos_l * e.area) : 0.0f;

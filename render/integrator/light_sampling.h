@@ -51,6 +51,30 @@ inline SphereLightSample sample_sphere_light(const glm::vec3& dc, float dist2, f
     return s;
 }
 
+// The pdf per steradian of sample_sphere_light from a point at squared distance dist2 from the
+// centre of a sphere of squared radius r2: 1 / (2 pi (1 - cos_max)); 0 from inside.
+inline float sphere_light_pdf(float dist2, float r2) {
+    constexpr float kPi = std::numbers::pi_v<float>;
+    if (dist2 <= r2) return 0.0f;
+    const float sin2_max = r2 / dist2;
+    const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
+    return 1.0f / (2.0f * kPi * (sin2_max / (1.0f + cos_max)));
+}
+
+// A direction from the cosine-weighted hemisphere about unit n (pdf cos / pi): Malley's method,
+// a uniform point on the disc lifted onto the hemisphere. `cos_theta` is the direction's cosine
+// with n.
+inline glm::vec3 sample_cosine_hemisphere(const glm::vec3& n, float u0, float u1,
+                                          float& cos_theta) {
+    constexpr float kPi = std::numbers::pi_v<float>;
+    const float r = std::sqrt(u0);
+    const float phi = 2.0f * kPi * u1;
+    glm::vec3 t, b;
+    basis(n, t, b);
+    cos_theta = std::sqrt(std::max(0.0f, 1.0f - r * r));
+    return (r * std::cos(phi)) * t + (r * std::sin(phi)) * b + cos_theta * n;
+}
+
 // A direction uniform in the cone of unit axis w whose half-angle has 1 - cos = one_minus_cos
 // (> 0): pdf = 1 / (2 pi one_minus_cos).
 inline glm::vec3 sample_cone(const glm::vec3& w, float one_minus_cos, float u0, float u1) {

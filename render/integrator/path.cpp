@@ -131,12 +131,8 @@ LightSample sample_light(const LightData& light, const glm::vec3& p, const glm::
                 s.to_infinity = true;
                 break;
             }
-            const float r = std::sqrt(u0);
-            const float phi = 2.0f * kPi * u1;
-            glm::vec3 t, b;
-            basis(n, t, b);
-            const float z = std::sqrt(std::max(0.0f, 1.0f - r * r));
-            s.wi = (r * std::cos(phi)) * t + (r * std::sin(phi)) * b + z * n;
+            float z;
+            s.wi = sample_cosine_hemisphere(n, u0, u1, z);
             if (!(z > 0.0f)) return s;
             s.pdf = z / kPi;
             s.value = environment_radiance(light, s.wi) / s.pdf;
@@ -166,12 +162,7 @@ float light_pdf(const LightData& light, const glm::vec3& from, const glm::vec3& 
         }
         case LightKind::sphere: {
             const glm::vec3 dc = light.position - from;
-            const float dist2 = glm::dot(dc, dc);
-            const float r2 = light.radius_m * light.radius_m;
-            if (dist2 <= r2) return 0.0f;
-            const float sin2_max = r2 / dist2;
-            const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2_max));
-            return 1.0f / (2.0f * kPi * (sin2_max / (1.0f + cos_max)));
+            return sphere_light_pdf(glm::dot(dc, dc), light.radius_m * light.radius_m);
         }
         case LightKind::environment:
             if (light.map && light.sampling == EnvironmentSampling::luminance)
