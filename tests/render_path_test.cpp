@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -720,9 +721,10 @@ TEST_CASE(
     }
 }
 
-TEST_CASE("environment maps: luminance sampling gives the image of cosine and uniform sampling "
-          "with less noise",
-          "[render][path]") {
+TEST_CASE(
+    "environment maps: luminance sampling gives the image of cosine and uniform sampling "
+    "with less noise",
+    "[render][path]") {
     // A diffuse sphere under the generated city-at-night map (scenes/textures/city-night.exr:
     // small bright lamps and windows on a dark sky). Direct light only (depth 1), under both
     // integrators: the means agree within noise, and importance sampling by luminance has a
@@ -822,4 +824,27 @@ TEST_CASE("scene file: textures and environment maps", "[render][path]") {
     CHECK_THAT(error_of(camera + R"(, "lights": [{"type": "environment", "map": ")" + tex +
                         R"(", "scale": -1}]})"),
                Contains("lights[0].scale"));
+}
+
+TEST_CASE("path tracing through a spectral lens: emitters seen directly match Whitted's exactly",
+          "[render][path]") {
+    // scenes/chromatic-aberration.json: a dispersive wide angle traced per wavelength (the
+    // spectral film), and nothing but emissive surfaces. Both integrators add what a camera ray
+    // sees emitting and stop (nothing reflects), so the two images are the same bit for bit,
+    // on one thread and on two.
+    auto loaded = load_scene("scenes/chromatic-aberration.json");
+    REQUIRE(loaded);
+    Scene scene = std::move(*loaded);
+    REQUIRE(scene.camera.spectral);
+    scene.film.width = 48;
+    scene.film.height = 32;
+    scene.film.spp = 16;
+    scene.render.integrator = IntegratorKind::whitted;
+    const RenderResult w = render_scene(scene);
+    scene.render.integrator = IntegratorKind::path;
+    const RenderResult p = render_scene(scene);
+    REQUIRE(p.image.pixels.size() == w.image.pixels.size());
+    CHECK(std::memcmp(p.image.pixels.data(), w.image.pixels.data(),
+                      p.image.pixels.size() * sizeof(glm::vec3)) == 0);
+    CHECK(image_mean(p).luminance > 0.0);
 }
