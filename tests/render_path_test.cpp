@@ -254,6 +254,9 @@ TEST_CASE("white furnace: every material in a uniform environment", "[render][pa
         Case{R"({"type": "glossy", "tint": 1, "roughness": 1})", false, false},
         Case{R"({"type": "glossy", "tint": 0.5, "albedo": 0.5, "roughness": 0.5})", false, false},
         Case{R"({"type": "mirror", "tint": 0.5, "albedo": 0.5})", false, false},
+        // rough glass: single-scattering GGX loses a little (more when rougher)
+        Case{R"({"type": "dielectric", "ior": 1.5, "roughness": 0.1})", false, false},
+        Case{R"({"type": "dielectric", "ior": 1.5, "roughness": 0.6})", false, false},
         // a white base under the dielectric layer keeps what the layer does not reflect
         Case{R"({"type": "principled", "base_color": 1, "roughness": 0.5})", true, false},
         Case{R"({"type": "principled", "base_color": 1, "roughness": 0})", true, false},
@@ -277,6 +280,9 @@ TEST_CASE("white furnace: every material in a uniform environment", "[render][pa
         // (a mirror returns exactly 1 with no noise at all)
         CHECK(std::abs(m.luminance - 1.0) <= std::max(4.5 * se, 1e-5));
         CHECK(m.luminance == Approx(1.0).epsilon(0.02));  // and the noise is small enough to tell
+        // smooth glass: every path leaves with weight 1 (Russian roulette leaves the radiance
+        // scaling of refraction out), so there is no noise at all
+        if (c.json.find("dielectric") != std::string::npos) CHECK(se < 1e-6);
     } else {
         CHECK(m.luminance <= 1.0 + 4.5 * se);
         // single-scattering GGX at roughness 1 keeps 31 % at normal incidence (quadrature)
@@ -430,8 +436,8 @@ TEST_CASE("scene file: integrators and the new materials", "[render][path]") {
     CHECK_THAT(error_of(camera + R"(, "materials": {"g": {"type": "dielectric", "ior": 0.9}}})"),
                Contains("materials.g.ior"));
     CHECK_THAT(error_of(camera + R"(, "materials": {"g": {"type": "dielectric", "ior": 1.5,
-                                    "roughness": 0.1}}})"),
-               Contains("materials.g") && Contains("roughness"));
+                                    "roughness": 1.5}}})"),
+               Contains("materials.g.roughness"));
     CHECK_THAT(error_of(camera + R"(, "materials": {"c": {"type": "conductor"}}})"),
                Contains("materials.c.color"));
     CHECK_THAT(error_of(camera + R"(, "materials": {"c": {"type": "conductor", "color": 0.9,

@@ -10,8 +10,9 @@
 // | mirror     | a perfect mirror (tint) + Lambert (albedo)                                  |
 // | glossy     | GGX with a constant Fresnel (tint) + Lambert (albedo)                       |
 // | emissive   | Lambert (albedo, 0 unless given) under what it emits                        |
-// | dielectric | smooth glass: Fresnel reflection or refraction (index `ior`, tint on        |
-// |            | transmission), one chosen with the Fresnel probability                      |
+// | dielectric | glass: Fresnel reflection or refraction (index `ior`, tint on               |
+// |            | transmission), one chosen with the Fresnel probability; smooth, or rough    |
+// |            | (GGX microfacets, Walter et al. 2007) with roughness > 0                    |
 // | conductor  | a metal: exact conductor Fresnel (eta, k per channel) or Schlick's from an   |
 // |            | artist's colour (the reflectance at normal incidence); smooth or GGX        |
 // | principled | glTF's metallic-roughness: GGX with a Fresnel that blends the dielectric's  |
@@ -278,6 +279,9 @@ struct Sample {
     float pdf = 0.0f;          // per steradian; meaningless for a delta
     bool delta = false;        // a mirror direction or a refraction (no light sampling can match)
     bool transmitted = false;  // wi on the other side of the surface
+    // the (n_o / n_i)^2 of a refraction that the weight includes (1 otherwise): radiance, not
+    // energy, so Russian roulette leaves it out
+    float radiance_scale = 1.0f;
 };
 
 // A direction from the whole BSDF. u0, u1: the direction; u_lobe: the choice between parts
@@ -287,6 +291,43 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
                      const glm::vec3& wo, bool entering, float u0, float u1, float u_lobe) {
     Sample s;
     const float cos_o = glm::dot(n, wo);
+    if (m.kind == MaterialKind::dielectric && m.roughness > 0.0f) {
+        // rough glass (Walter et al. 2007) with visible-normal sampling: a microfacet normal,
+        // then reflection or refraction about it with its Fresnel probability; the weight is
+        // G1(wi) either way (times tint / eta^2 through it), so energy is never created. No
+        // light sampling reaches it: lights are found by these samples (delta: weight 1).
+        const float eta = entering ? m.ior : 1.0f / m.ior;
+        s.delta = true;
+        s.pdf = 1.0f;
+        if (cos_o <= 0.0f) return s;
+        const float alpha = std::max(ggx_alpha(m), kMinAlpha);
+        glm::vec3 t, b;
+        basis(n, t, b);
+        const glm::vec3 wo_local(glm::dot(wo, t), glm::dot(wo, b), cos_o);
+        glm::vec3 reflected, h;
+        sample_ggx(wo_local, alpha, u0, u1, reflected, h);
+        const float cos_h = glm::dot(wo_local, h);
+        if (!(cos_h > 0.0f)) return s;
+        const float f = fresnel_dielectric(cos_h, eta);
+        glm::vec3 wi_local;
+        if (u_lobe < f) {
+            wi_local = 2.0f * cos_h * h - wo_local;
+            if (wi_local.z <= 0.0f) return s;
+        } else {
+            const float sin2_t = (1.0f - cos_h * cos_h) / (eta * eta);
+            const float cos_t = std::sqrt(std::max(0.0f, 1.0f - sin2_t));
+            wi_local = -wo_local / eta + (cos_h / eta - cos_t) * h;
+            if (wi_local.z >= 0.0f) return s;
+            s.transmitted = true;
+        }
+        s.wi = glm::normalize(wi_local.x * t + wi_local.y * b + wi_local.z * n);
+        const float side = glm::dot(n_g, s.wi);
+        if (s.transmitted ? side >= 0.0f : side <= 0.0f) return s;
+        const float g1 = smith_g1(std::abs(wi_local.z) / glm::length(wi_local), alpha);
+        s.weight = s.transmitted ? m.tint * (g1 / (eta * eta)) : glm::vec3(g1);
+        if (s.transmitted) s.radiance_scale = 1.0f / (eta * eta);
+        return s;
+    }
     if (m.kind == MaterialKind::dielectric) {
         const float eta = entering ? m.ior : 1.0f / m.ior;  // n_transmitted / n_incident
         const float cos_i = std::abs(cos_o);
@@ -305,6 +346,7 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
         s.transmitted = true;
         // radiance / n^2 is what refraction keeps: L_o = T L_i (n_o / n_i)^2
         s.weight = m.tint / (eta * eta);
+        s.radiance_scale = 1.0f / (eta * eta);
         return s;
     }
     if (cos_o <= 0.0f) return s;

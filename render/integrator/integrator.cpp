@@ -285,6 +285,12 @@ Integrator make_integrator(const Scene& scene, const EmbreeScene& geometry) {
         in.lights.push_back(l);
     }
     in.stride = (in.path ? 7 : 2) + 2 * static_cast<std::uint32_t>(in.lights.size());
+    // Whitted: rough glass takes a third number per bounce (dim + 2, a light's otherwise)
+    if (!in.path && in.stride < 3 &&
+        std::any_of(in.materials.begin(), in.materials.end(), [](const Material& m) {
+            return m.kind == MaterialKind::dielectric && m.roughness > 0.0f;
+        }))
+        in.stride = 3;
     if (in.path) in.emitters = make_emitters(scene, geometry);
     return in;
 }
@@ -356,12 +362,15 @@ glm::vec3 radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit hit,
             if (bounce >= in.max_depth) return result;
             glm::vec3 n = s.n_shading;
             if (glm::dot(n, -d) <= 0.0f) n = s.n_geometric;
-            // glass: the choice between reflection and refraction takes the reflection sample's
-            // first number (the direction needs none)
+            // smooth glass: the choice between reflection and refraction takes the reflection
+            // sample's first number (the direction needs none); rough glass takes a third
+            // (the stride has room for it: make_integrator)
             const bool glass = m.kind == MaterialKind::dielectric;
+            const bool smooth_glass = glass && m.roughness == 0.0f;
             const bsdf::Sample bs = bsdf::sample(
-                m, n, s.n_geometric, -d, entering, glass ? 0.0f : samples.uniform(dim),
-                glass ? 0.0f : samples.uniform(dim + 1), glass ? samples.uniform(dim) : 0.0f);
+                m, n, s.n_geometric, -d, entering, smooth_glass ? 0.0f : samples.uniform(dim),
+                smooth_glass ? 0.0f : samples.uniform(dim + 1),
+                smooth_glass ? samples.uniform(dim) : (glass ? samples.uniform(dim + 2) : 0.0f));
             throughput *= bs.weight;
             if (throughput == glm::vec3(0.0f)) return result;
             o = s.p + (bs.transmitted ? -s.n_geometric : s.n_geometric) * ray_offset(s.p);

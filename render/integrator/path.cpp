@@ -190,6 +190,7 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
     glm::vec3 result(0.0f);
     glm::vec3 throughput(1.0f);
     Vertex previous;
+    float eta_scale = 1.0f;  // the product of 1 / radiance_scale along the path
     const auto lights = static_cast<std::uint32_t>(in.lights.size());
     for (int bounce = 0;; ++bounce) {
         if constexpr (kMedia) {  // single scattering: a collision in a medium ends the path
@@ -308,9 +309,11 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
                          samples.uniform(dim + 1), samples.uniform(dx));
         if (bs.weight == glm::vec3(0.0f)) return result;
         throughput *= bs.weight;
+        eta_scale /= bs.radiance_scale;
         previous = Vertex{s.p, n, bs.pdf, bs.delta};
-        // Russian roulette from the second vertex on
-        const float q = std::max({throughput.x, throughput.y, throughput.z});
+        // Russian roulette from the second vertex on, on the energy the path carries (without
+        // the radiance scaling of refractions, which a path out of glass undoes)
+        const float q = std::max({throughput.x, throughput.y, throughput.z}) * eta_scale;
         if (bounce >= 1 && q < 1.0f) {
             if (samples.uniform(dx + 1) >= q) return result;
             throughput /= q;

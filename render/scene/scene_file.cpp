@@ -172,6 +172,7 @@ struct Reader {
                 case MaterialKind::dielectric:
                     m.ior = static_cast<float>(f.number_in("ior", 1.5, kIndexOfRefraction));
                     m.tint = to_float(f.color("tint", glm::dvec3(1.0), 1.0));
+                    m.roughness = static_cast<float>(f.fraction("roughness", 0.0));
                     break;
                 case MaterialKind::conductor:
                     read_conductor(f, m);
