@@ -204,6 +204,7 @@ int run(int argc, char** argv) {
     auto loaded = render::load_scene(scene_path);
     if (!loaded) return fail(loaded.error());
     render::Scene& scene = *loaded;
+    for (const std::string& note : scene.notes) fmt::print(stderr, "render: note: {}\n", note);
 
     // --- the command line overrides the scene file -------------------------------------------
     camera::CameraConfig& cam = scene.camera;

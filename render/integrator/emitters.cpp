@@ -39,7 +39,7 @@ EmitterSet make_emitters(const Scene& scene, const EmbreeScene& geometry) {
     EmitterSet set;
     set.sphere_emitter.assign(geometry.spheres.size(), -1);
     set.quad_emitter.assign(geometry.quads.size(), -1);
-    set.instance_emitter.assign(geometry.instances.size(), -1);
+    set.instance_emitter.resize(geometry.instances.size());
     const auto add = [&](Emitter e, int& slot) {
         if (!(e.area > 0.0f)) return;
         slot = static_cast<int>(set.emitters.size());
@@ -76,33 +76,50 @@ EmitterSet make_emitters(const Scene& scene, const EmbreeScene& geometry) {
         const std::size_t i = k++;
         if (i >= geometry.instances.size()) break;
         const InstanceRecord& inst = geometry.instances[i];
-        if (!glows(materials[inst.material])) continue;
-        Emitter e;
-        e.kind = Emitter::Kind::triangles;
-        e.radiance = materials[inst.material].radiance;
-        e.first = static_cast<std::uint32_t>(set.triangles.size());
-        double area = 0.0;
-        for (const glm::uvec3& t : inst.mesh->triangles) {
-            const auto to_scene = [&](std::uint32_t v) {
-                return glm::vec3(m->scene_from_mesh *
-                                 glm::dvec4(glm::dvec3(inst.mesh->positions[v]), 1.0));
-            };
-            EmitterTriangle tri;
-            tri.p0 = to_scene(t.x);
-            tri.e1 = to_scene(t.y) - tri.p0;
-            tri.e2 = to_scene(t.z) - tri.p0;
-            const float ta = 0.5f * glm::length(glm::cross(tri.e1, tri.e2));
-            if (!(ta > 0.0f)) continue;  // degenerate: never sampled
-            area += ta;
-            set.triangles.push_back(tri);
-            set.triangle_cdf.push_back(static_cast<float>(area));
+        const TriangleMesh& mesh = *inst.mesh;
+        const auto material_of = [&](std::size_t t) {
+            return inst.group_material ? (*inst.group_material)[mesh.triangle_group[t]]
+                                       : inst.material;
+        };
+        // one emitter per glowing material of the instance (its usemtl groups may differ)
+        std::vector<int> done;
+        for (std::size_t first = 0; first < mesh.triangles.size(); ++first) {
+            const int material = material_of(first);
+            if (!glows(materials[material]) ||
+                std::find(done.begin(), done.end(), material) != done.end())
+                continue;
+            done.push_back(material);
+            Emitter e;
+            e.kind = Emitter::Kind::triangles;
+            e.radiance = materials[material].radiance;
+            e.first = static_cast<std::uint32_t>(set.triangles.size());
+            double area = 0.0;
+            for (std::size_t t = first; t < mesh.triangles.size(); ++t) {
+                if (material_of(t) != material) continue;
+                const glm::uvec3 tri_index = mesh.triangles[t];
+                const auto to_scene = [&](std::uint32_t v) {
+                    return glm::vec3(m->scene_from_mesh *
+                                     glm::dvec4(glm::dvec3(mesh.positions[v]), 1.0));
+                };
+                EmitterTriangle tri;
+                tri.p0 = to_scene(tri_index.x);
+                tri.e1 = to_scene(tri_index.y) - tri.p0;
+                tri.e2 = to_scene(tri_index.z) - tri.p0;
+                const float ta = 0.5f * glm::length(glm::cross(tri.e1, tri.e2));
+                if (!(ta > 0.0f)) continue;  // degenerate: never sampled
+                area += ta;
+                set.triangles.push_back(tri);
+                set.triangle_cdf.push_back(static_cast<float>(area));
+            }
+            e.count = static_cast<std::uint32_t>(set.triangles.size()) - e.first;
+            e.area = static_cast<float>(area);
+            for (std::uint32_t j = e.first; j < e.first + e.count; ++j)
+                set.triangle_cdf[j] = static_cast<float>(set.triangle_cdf[j] / area);
+            if (e.count > 0) set.triangle_cdf.back() = 1.0f;
+            int slot = -1;
+            add(e, slot);
+            if (slot >= 0) set.instance_emitter[i].emplace_back(material, slot);
         }
-        e.count = static_cast<std::uint32_t>(set.triangles.size()) - e.first;
-        e.area = static_cast<float>(area);
-        for (std::uint32_t j = e.first; j < e.first + e.count; ++j)
-            set.triangle_cdf[j] = static_cast<float>(set.triangle_cdf[j] / area);
-        if (e.count > 0) set.triangle_cdf.back() = 1.0f;
-        add(e, set.instance_emitter[i]);
     }
     double total = 0.0;
     for (const Emitter& e : set.emitters) total += bsdf::luminance(e.radiance) * e.area;
@@ -117,8 +134,14 @@ EmitterSet make_emitters(const Scene& scene, const EmbreeScene& geometry) {
     return set;
 }
 
-int emitter_of(const EmitterSet& set, unsigned geom_id, unsigned prim_id, unsigned inst_id) {
-    if (inst_id != RTC_INVALID_GEOMETRY_ID) return set.instance_emitter[inst_id - kFirstInstance];
+int emitter_of(const EmitterSet& set, unsigned geom_id, unsigned prim_id, unsigned inst_id,
+               int hit_material) {
+    if (inst_id != RTC_INVALID_GEOMETRY_ID) {
+        const auto& of_material = set.instance_emitter[inst_id - kFirstInstance];
+        for (const auto& [material, emitter] : of_material)
+            if (material == hit_material) return emitter;
+        return -1;
+    }
     if (geom_id == kSphereGeometry) return set.sphere_emitter[prim_id];
     if (geom_id == kQuadGeometry) return set.quad_emitter[prim_id];
     return -1;

@@ -11,6 +11,7 @@
 // scene's (render/scene/embree_scene.h), so a hit names its emitter by its primitive.
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -42,14 +43,17 @@ struct EmitterSet {
     std::vector<EmitterTriangle> triangles;
     std::vector<float> triangle_cdf;  // per emitter's range: running area fraction, last 1
     // the Embree scene's records (embree_scene.h) -> emitter index, or -1
-    std::vector<int> sphere_emitter, quad_emitter, instance_emitter;
+    std::vector<int> sphere_emitter, quad_emitter;
+    // per instance: (scene material, emitter) for each glowing material of its triangles
+    std::vector<std::vector<std::pair<int, int>>> instance_emitter;
     bool empty() const { return emitters.empty(); }
 };
 
 EmitterSet make_emitters(const Scene& scene, const EmbreeScene& geometry);
 
-// The emitter a surface hit lies on (Embree's ids), or -1.
-int emitter_of(const EmitterSet& set, unsigned geom_id, unsigned prim_id, unsigned inst_id);
+// The emitter a surface hit lies on (Embree's ids and the hit's material), or -1.
+int emitter_of(const EmitterSet& set, unsigned geom_id, unsigned prim_id, unsigned inst_id,
+               int hit_material);
 
 struct EmitterSample {
     glm::vec3 wi{0.0f};

@@ -243,7 +243,8 @@ glm::vec3 path_radiance(const Integrator& in, glm::vec3 o, glm::vec3 d, RayHit h
         if (m.kind == MaterialKind::emissive) {
             float w = 1.0f;
             if (!previous.delta && !in.emitters.empty())
-                if (const int e = emitter_of(in.emitters, hit.geom_id, hit.prim_id, hit.inst_id);
+                if (const int e =
+                        emitter_of(in.emitters, hit.geom_id, hit.prim_id, hit.inst_id, s.material);
                     e >= 0)
                     w = power_heuristic(previous.pdf, emitter_pdf(in.emitters, e, previous.p, d,
                                                                   hit.t, s.n_geometric));

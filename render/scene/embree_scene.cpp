@@ -341,6 +341,7 @@ tl::expected<std::unique_ptr<EmbreeScene>, std::string> EmbreeScene::build(const
         rtcReleaseGeometry(g);
         const glm::dmat3 linear(m->scene_from_mesh);
         es->instances.push_back({&scene.meshes[m->mesh], m->material,
+                                 m->group_material.empty() ? nullptr : &m->group_material,
                                  glm::mat3(glm::transpose(glm::inverse(linear))),
                                  glm::mat3(linear)});
     }
@@ -366,7 +367,8 @@ SurfaceHit EmbreeScene::surface(const glm::vec3& o, const glm::vec3& d, float t,
         const glm::vec3 ns = inst.normal_to_scene * n;
         const float len = glm::length(ns);
         h.n_shading = len > 0.0f ? ns / len : h.n_geometric;
-        h.material = inst.material;
+        h.material = inst.group_material ? (*inst.group_material)[mesh.triangle_group[prim_id]]
+                                         : inst.material;
         if (mesh.uvs.empty()) {
             h.dpdu = any_tangent(h.n_shading);
             return h;

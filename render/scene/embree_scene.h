@@ -81,8 +81,9 @@ struct PlaneRecord {
 struct InstanceRecord {
     const TriangleMesh* mesh = nullptr;
     int material = 0;
-    glm::mat3 normal_to_scene{1.0f};   // inverse transpose of the linear part
-    glm::mat3 tangent_to_scene{1.0f};  // the linear part (tangents: dp/du)
+    const std::vector<int>* group_material = nullptr;  // per usemtl group (MeshShape); null: one
+    glm::mat3 normal_to_scene{1.0f};                   // inverse transpose of the linear part
+    glm::mat3 tangent_to_scene{1.0f};                  // the linear part (tangents: dp/du)
 };
 
 // Where a ray hit and what is there, in scene space.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -15,10 +16,14 @@
 
 #include "common/config/input_file.h"
 #include "common/config/printable.h"
+#include "render/scene/text_fields.h"
 
 namespace lensbake::render {
 
 namespace {
+
+using text::parse_float;
+using text::split_fields;
 
 // --- reading the text ---------------------------------------------------------------------------
 
@@ -32,6 +37,7 @@ struct Face {
     std::size_t first = 0;  // into ObjData::corners
     std::size_t count = 0;
     std::size_t line = 0;
+    std::uint32_t group = 0;  // into ObjData::groups
 };
 
 struct ObjData {
@@ -40,34 +46,12 @@ struct ObjData {
     std::vector<glm::vec2> texcoords;  // (u, v); a third coordinate w is dropped
     std::vector<Corner> corners;
     std::vector<Face> faces;
+    std::vector<std::string> groups{""};      // usemtl names; "" before the first
+    std::vector<std::size_t> group_lines{0};  // the line of each name's first usemtl
+    std::vector<std::pair<std::string, std::size_t>> libraries;  // mtllib files and lines
+    bool usemtl = false;
+    std::uint32_t group = 0;
 };
-
-bool is_space(char c) {
-    return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
-}
-
-// The whitespace-separated fields of a line (comments already cut off).
-void split_fields(std::string_view line, std::vector<std::string_view>& fields) {
-    fields.clear();
-    std::size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && is_space(line[i])) ++i;
-        const std::size_t start = i;
-        while (i < line.size() && !is_space(line[i])) ++i;
-        if (i > start) fields.push_back(line.substr(start, i - start));
-    }
-}
-
-// A number that a float holds finitely (positions and normals are stored as floats).
-std::optional<float> parse_float(std::string_view field) {
-    if (!field.empty() && field.front() == '+') field.remove_prefix(1);
-    double value = 0.0;
-    const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
-    if (ec != std::errc() || end != field.data() + field.size() || !std::isfinite(value) ||
-        std::abs(value) > std::numeric_limits<float>::max())
-        return std::nullopt;
-    return static_cast<float>(value);
-}
 
 std::optional<std::int64_t> parse_index(std::string_view field) {
     if (!field.empty() && field.front() == '+') field.remove_prefix(1);
@@ -146,7 +130,7 @@ tl::expected<ObjData, std::string> parse_obj(std::string_view text, const std::s
         } else if (keyword == "f") {
             if (values < 3)
                 return fail(fmt::format("a face (f) needs at least 3 vertices, got {}", values));
-            Face face{obj.corners.size(), values, line_number};
+            Face face{obj.corners.size(), values, line_number, obj.group};
             for (std::size_t k = 1; k <= values; ++k) {
                 // v, v/vt, v//vn or v/vt/vn
                 const std::string_view ref = fields[k];
@@ -199,9 +183,23 @@ tl::expected<ObjData, std::string> parse_obj(std::string_view text, const std::s
                 obj.corners.push_back(corner);
             }
             obj.faces.push_back(face);
+        } else if (keyword == "usemtl") {
+            if (values < 1) return fail("usemtl needs a material name");
+            std::string name(line.substr(static_cast<std::size_t>(fields[1].data() - line.data())));
+            while (!name.empty() && text::is_space(name.back())) name.pop_back();
+            obj.usemtl = true;
+            const auto known = std::find(obj.groups.begin(), obj.groups.end(), name);
+            obj.group = static_cast<std::uint32_t>(known - obj.groups.begin());
+            if (known == obj.groups.end()) {
+                obj.groups.push_back(name);
+                obj.group_lines.push_back(line_number);
+            }
+        } else if (keyword == "mtllib") {
+            if (values < 1) return fail("mtllib needs a file name");
+            for (std::size_t k = 1; k <= values; ++k)
+                obj.libraries.emplace_back(std::string(fields[k]), line_number);
         }
-        // anything else (o, g, s, usemtl, mtllib, l, p, free-form geometry) carries no
-        // triangles; mtllib files are never opened
+        // anything else (o, g, s, l, p, free-form geometry) carries no triangles
     }
     // positive indices may point forward (to vertices listed after the face)
     for (const Face& face : obj.faces)
@@ -372,6 +370,40 @@ void compute_vertex_normals(TriangleMesh& mesh) {
     mesh.normals_from_file = false;
 }
 
+namespace {
+
+// The OBJ file's material libraries (beside it), and every usemtl name checked against them;
+// the first problem is kept in mesh.material_problem, not returned: only a shape that takes its
+// materials from the file needs them.
+void read_materials(const ObjData& obj, const std::string& path, TriangleMesh& mesh) {
+    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+    const auto problem = [&](std::string message) {
+        if (mesh.material_problem.empty()) mesh.material_problem = std::move(message);
+    };
+    for (const auto& [file, line] : obj.libraries) {
+        const std::filesystem::path lib = folder / file;
+        auto loaded = load_mtl(lib.string());
+        if (!loaded) {
+            problem(fmt::format("{}:{}: mtllib {}: {}", path, line, config::printable(file),
+                                loaded.error()));
+            continue;
+        }
+        for (MtlMaterial& m : loaded->materials) mesh.materials.push_back(std::move(m));
+        for (std::string& n : loaded->notes) mesh.material_notes.push_back(std::move(n));
+    }
+    for (std::size_t g = 1; g < obj.groups.size(); ++g) {
+        const bool defined =
+            std::any_of(mesh.materials.begin(), mesh.materials.end(),
+                        [&](const MtlMaterial& m) { return m.name == obj.groups[g]; });
+        if (!defined)
+            problem(fmt::format("{}:{}: usemtl {}: no material library of this file defines it{}",
+                                path, obj.group_lines[g], config::printable(obj.groups[g]),
+                                obj.libraries.empty() ? " (it has no mtllib)" : ""));
+    }
+}
+
+}  // namespace
+
 tl::expected<TriangleMesh, std::string> load_obj(const std::string& path) {
     const auto text = config::read_input_file(path, config::kMaxMeshFileBytes, "mesh file");
     if (!text) return tl::unexpected(text.error());
@@ -429,6 +461,11 @@ tl::expected<TriangleMesh, std::string> load_obj(const std::string& path) {
             mesh.triangles.emplace_back(vertex(obj.corners[face.first + t.x]),
                                         vertex(obj.corners[face.first + t.y]),
                                         vertex(obj.corners[face.first + t.z]));
+        if (obj.usemtl) mesh.triangle_group.resize(mesh.triangles.size(), face.group);
+    }
+    if (obj.usemtl) {
+        mesh.groups = obj.groups;
+        read_materials(obj, path, mesh);
     }
     if (mesh.triangles.empty()) return tl::unexpected(fmt::format("{}: no triangles", path));
     if (all_normals) {

@@ -10,10 +10,11 @@
 //
 // What is read (docs/scene-format.md, "Meshes"): `v x y z` (also `v x y z w` and `v x y z r g b`),
 // `vn x y z`, `vt u [v [w]]` and `f` with `v`, `v/vt`, `v//vn` or `v/vt/vn` corners;
-// other statements (o, g, s, usemtl, mtllib, l, p ...) carry no triangles and are skipped, and
-// no other file is opened. Every number must be a finite float and every index name an element
-// of the file; the first problem is an error "file:line: ...". Faces are triangulated in linear
-// time when convex (a fan; quads along their shorter diagonal); a face that is not convex is
+// `usemtl NAME` (the faces that follow use that material) and `mtllib FILE...` (material
+// libraries, render/scene/mtl.h, read beside the OBJ file); other statements (o, g, s, l, p ...)
+// carry no triangles and are skipped. Every number must be a finite float and every index name an
+// element of the file; the first problem is an error "file:line: ...". Faces are triangulated in
+// linear time when convex (a fan; quads along their shorter diagonal); a face that is not convex is
 // ear-clipped (quadratic) up to kMaxConcaveFaceVertices vertices and refused above.
 
 #include <cstdint>
@@ -23,6 +24,8 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <tl/expected.hpp>
+
+#include "render/scene/mtl.h"
 
 namespace lensbake::render {
 
@@ -36,6 +39,16 @@ struct TriangleMesh {
     std::vector<glm::vec2> uvs;      // one per position, or empty (not every corner has a vt)
     std::vector<glm::uvec3> triangles;
     bool normals_from_file = false;
+    // Materials (usemtl / mtllib): each triangle's group, the groups' usemtl names in order of
+    // first use ("" for faces before any usemtl), and the libraries' materials. triangle_group
+    // is empty when the file has no usemtl at all. A library that cannot be read, or a usemtl
+    // name no library defines, is material_problem ("file:line: ..."): an error only for a
+    // shape that takes its materials from the file.
+    std::vector<std::uint32_t> triangle_group;
+    std::vector<std::string> groups;
+    std::vector<MtlMaterial> materials;
+    std::vector<std::string> material_notes;  // what the libraries had that is not used
+    std::string material_problem;
 };
 
 // Errors: "path: message" (unreadable, not a regular file, over config::kMaxMeshFileBytes, no

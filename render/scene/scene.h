@@ -92,6 +92,9 @@ struct MeshShape {
     int mesh = 0;                     // index into Scene::meshes
     glm::dmat4 scene_from_mesh{1.0};  // translate * rotate * scale
     int material = 0;
+    // the OBJ file's own materials (its usemtl groups, TriangleMesh::groups) as scene materials;
+    // empty: `material` for every face
+    std::vector<int> group_material;
 };
 
 using Shape = std::variant<SphereShape, QuadShape, PlaneShape, MeshShape>;
@@ -230,7 +233,8 @@ struct Scene {
     std::vector<Light> lights;
     std::vector<TriangleMesh> meshes;  // each OBJ file once, however often it is used
     std::vector<std::shared_ptr<const ImageTexture>> textures;  // each (file, decoding) once
-    std::vector<Volume> volumes;  // participating media; empty: none (no volume code runs)
+    std::vector<std::string> notes;  // what the scene's files had that is not used (file:line)
+    std::vector<Volume> volumes;     // participating media; empty: none (no volume code runs)
 };
 
 }  // namespace lensbake::render

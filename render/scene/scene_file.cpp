@@ -318,6 +318,112 @@ struct Reader {
         return index;
     }
 
+    std::map<int, std::vector<int>> materials_of_mesh;  // Scene::meshes index -> its groups
+
+    // A mesh shape without a material takes its OBJ file's own (usemtl, mtllib): one scene
+    // material per usemtl group, made once per file (docs/import.md, "OBJ materials").
+    std::vector<int> file_materials(JsonFields& f, int mesh_index) {
+        if (auto it = materials_of_mesh.find(mesh_index); it != materials_of_mesh.end())
+            return it->second;
+        const TriangleMesh& mesh = scene.meshes[mesh_index];
+        if (mesh.triangle_group.empty()) {
+            f.fail("material", fmt::format("missing: {} has no materials of its own (no usemtl); "
+                                           "give the shape a material",
+                                           config::printable(mesh.path)));
+            return {};
+        }
+        if (!mesh.material_problem.empty()) {
+            f.fail("file", mesh.material_problem);
+            return {};
+        }
+        for (const std::string& note : mesh.material_notes) scene.notes.push_back(note);
+        const std::string stem = std::filesystem::path(mesh.path).stem().string();
+        std::vector<int> groups;
+        for (const std::string& name : mesh.groups) {
+            Material m;
+            if (name.empty()) {
+                m.name = stem + "/(none)";
+                m.albedo = glm::vec3(0.8f);
+                if (std::count(mesh.triangle_group.begin(), mesh.triangle_group.end(), 0u) > 0)
+                    scene.notes.push_back(
+                        fmt::format("{}: faces before the first usemtl: diffuse, albedo 0.8",
+                                    config::printable(mesh.path)));
+            } else {
+                const auto mtl = std::find_if(mesh.materials.begin(), mesh.materials.end(),
+                                              [&](const MtlMaterial& x) { return x.name == name; });
+                m = from_mtl(f, *mtl, stem);
+            }
+            if (!f.ok()) return {};
+            groups.push_back(static_cast<int>(scene.materials.size()));
+            scene.materials.push_back(std::move(m));
+        }
+        materials_of_mesh.emplace(mesh_index, groups);
+        return groups;
+    }
+
+    // An .mtl material as the renderer's (docs/import.md, "OBJ materials").
+    Material from_mtl(JsonFields& f, const MtlMaterial& x, const std::string& stem) {
+        Material m;
+        m.name = stem + "/" + x.name;
+        const auto note = [&](const std::string& what) {
+            scene.notes.push_back(fmt::format("{}:{}: material {}: {}", x.file, x.line,
+                                              config::printable(x.name), what));
+        };
+        const float ks = std::max({x.ks.x, x.ks.y, x.ks.z});
+        const bool pbr = x.pr >= 0.0f || x.pm >= 0.0f || !x.map_pr.empty() || !x.map_pm.empty();
+        if (pbr) {
+            m.kind = MaterialKind::principled;
+            m.albedo = x.kd;
+            m.roughness = x.pr >= 0.0f ? x.pr : (x.map_pr.empty() ? 0.5f : 1.0f);
+            m.metallic = x.pm >= 0.0f ? x.pm : (x.map_pm.empty() ? 0.0f : 1.0f);
+            if (!x.map_pr.empty())
+                m.roughness_map = texture_index(f, "file", x.map_pr, TextureDecoding::linear);
+            if (!x.map_pm.empty())
+                m.metallic_map = texture_index(f, "file", x.map_pm, TextureDecoding::linear);
+        } else if (std::max({x.ke.x, x.ke.y, x.ke.z}) > 0.0f) {
+            m.kind = MaterialKind::emissive;
+            m.radiance = x.ke;
+            m.albedo = x.kd;
+        } else if (x.illum == 4 || x.illum == 6 || x.illum == 7 || x.illum == 9 || x.d < 1.0f) {
+            m.kind = MaterialKind::dielectric;
+            m.ior = x.ni > 1.0f ? std::min(x.ni, 4.0f) : 1.5f;
+            if (!(x.ni > 1.0f))
+                note(fmt::format("glass without an index above 1 (Ni {:g}): 1.5", x.ni));
+            if (x.d < 1.0f && x.d > 0.0f)
+                note(fmt::format("d {:g} (partly transparent) is rendered as clear glass", x.d));
+            m.tint = x.tf;
+        } else if (x.illum == 3 || x.illum == 5 || x.illum == 8) {
+            m.kind = MaterialKind::mirror;
+            m.tint = x.ks;
+            m.albedo = x.kd;
+        } else if (ks > 0.0f && x.illum != 0 && x.illum != 1) {
+            // Blinn-Phong exponent to GGX: alpha = sqrt(2 / (Ns + 2)) (Walter et al. 2007)
+            m.kind = MaterialKind::glossy;
+            m.tint = x.ks;
+            m.albedo = x.kd;
+            const float alpha = std::sqrt(2.0f / (x.ns + 2.0f));
+            m.roughness = std::clamp(std::sqrt(alpha), 0.01f, 1.0f);
+        } else {
+            m.kind = MaterialKind::diffuse;
+            m.albedo = x.kd;
+        }
+        if (m.specular()) {  // albedo + tint <= 1: scaled together, as the renderer requires
+            const glm::vec3 sum = m.albedo + m.tint;
+            const float most = std::max({sum.x, sum.y, sum.z});
+            if (most > 1.0f) {
+                m.albedo /= most;
+                m.tint /= most;
+                note(fmt::format("Kd + Ks reaches {:g}: both scaled by 1/{:g}", most, most));
+            }
+        }
+        if (!x.map_kd.empty() && m.kind != MaterialKind::dielectric) {
+            m.albedo_map = texture_index(f, "file", x.map_kd, TextureDecoding::srgb);  // times Kd
+        }
+        if (!x.norm.empty() && m.kind != MaterialKind::emissive)
+            m.normal_map = texture_index(f, "file", x.norm, TextureDecoding::linear);
+        return m;
+    }
+
     void read_shapes(JsonFields& top) {
         const json* block = top.get("shapes");
         if (!block) return;
@@ -364,7 +470,10 @@ struct Reader {
                     m.mesh = mesh(f);
                     m.scene_from_mesh = transform(f);
                     check_mesh_bounds(f, m);
-                    m.material = material(f);
+                    if (f.has("material") || !f.ok())
+                        m.material = material(f);
+                    else
+                        m.group_material = file_materials(f, m.mesh);
                     scene.shapes.emplace_back(m);
                     break;
                 }
