@@ -209,6 +209,15 @@ void check_scene(const Scene& s) {
                 glm::transpose(glm::inverse(glm::dmat3(m->scene_from_mesh)));
             float_matrix(glm::dmat4(normal_to_scene), "MeshShape: inverse transpose");
             index(m->material, s.materials.size(), "MeshShape::material");
+            for (const int g : m->group_material)
+                index(g, s.materials.size(), "MeshShape::group_material");
+            if (!m->group_material.empty()) {
+                const TriangleMesh& mesh = s.meshes[static_cast<std::size_t>(m->mesh)];
+                if (m->group_material.size() != mesh.groups.size())
+                    broken("a material per usemtl group", "MeshShape::group_material");
+                for (const std::uint32_t g : mesh.triangle_group)
+                    if (g >= mesh.groups.size()) broken("triangle group out of range", mesh.path);
+            }
         }
     }
 
