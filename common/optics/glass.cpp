@@ -21,6 +21,13 @@ namespace {
 // Chosen: the glasses the issue names (N-BK7, N-SF11), the common crown / flint pair of
 // achromats (N-BK7 / N-SF5, N-BAF10), and one glass for each n_d of the shipped lenses that a
 // SCHOTT glass matches to 3 decimals (lenses/*.lens say which row uses which).
+//
+// OHARA (S-...): OHARA Zemax catalogue 2017-11-30 (formula 2, as above; the same values as the
+// OHARA glass data sheets), read from the same CC0 database, database/data-nk/glass/ohara/
+// <name>.yml; n_d and V_d are that file's SPECS rounded to the data sheets' 5 and 2 decimals.
+// Chosen: the lanthanum and titanium flints common in camera lenses and Zemax files, which match
+// four glasses of the Canon RF 50 mm (US 2021/0263286 Example 1: 1.83481/42.7, 1.79952/42.2,
+// 1.67270/32.1, 1.7340/51.5).
 // clang-format off
 constexpr SellmeierGlass kCatalogue[] = {
     // name      {B1, B2, B3}
@@ -57,6 +64,14 @@ constexpr SellmeierGlass kCatalogue[] = {
                {0.00461716525, 0.016885927, 103.736265},       1.60311, 60.6, "603606"},
     {"N-SK16", {1.34317774, 0.241144399, 0.994317969},
                {0.00704687339, 0.0229005, 92.7508526},         1.62041, 60.32, "620603"},
+    {"S-LAH52",{1.85390925, 0.297925555, 1.39382086},
+               {0.00955320687, 0.039381685, 102.706848},       1.79952, 42.23, "800422"},
+    {"S-LAH55V",{1.97025325, 0.30489414, 1.39214665},
+               {0.00991088134, 0.0383202295, 97.7785249},      1.83481, 42.73, "835427"},
+    {"S-LAL59",{1.13962742, 0.805227838, 1.29488061},
+               {0.00493294862, 0.020247996, 93.4746507},       1.734, 51.47, "734515"},
+    {"S-TIM25",{1.50659233, 0.204786135, 1.92036668},
+               {0.0109501562, 0.0574980285, 178.128535},       1.6727, 32.1, "673321"},
 };
 // clang-format on
 

@@ -6,7 +6,7 @@
 //    n(lambda) = A + B / lambda^2 with B = (n_d - 1) / (V_d (lambda_F^-2 - lambda_C^-2)) and
 //    A = n_d - B / lambda_d^2, so that n(lambda_d) = n_d and n_F - n_C = (n_d - 1) / V_d, the
 //    definition of V_d, hold exactly (up to rounding).
-//  - Sellmeier (3 terms) from a small built-in catalogue of SCHOTT glasses:
+//  - Sellmeier (3 terms) from a small built-in catalogue of SCHOTT and OHARA glasses:
 //    n^2(lambda) = 1 + sum_i B_i lambda^2 / (lambda^2 - C_i), lambda in micrometres. Optionally
 //    offset by a constant so that n(lambda_d) equals a prescription's n_d (the row's d-line
 //    design stays as written; the glass supplies the shape of the dispersion curve).
@@ -92,7 +92,7 @@ double abbe_number(const Dispersion& d);
 // The catalogue's version: part of a spectral lens cache's key (cache/key.h), because a glass's
 // coefficients change the rays while the lens file's bytes stay the same. Bump it whenever an
 // entry is added, removed or changed.
-inline constexpr std::uint32_t kGlassCatalogueVersion = 1;
+inline constexpr std::uint32_t kGlassCatalogueVersion = 2;  // 2: four OHARA glasses
 
 // The built-in catalogue, sorted by name.
 std::span<const SellmeierGlass> glass_catalogue();
