@@ -6,7 +6,7 @@
 //
 // | option        | unit | meaning                                                          |
 // |---------------|------|------------------------------------------------------------------|
-// | LENS          |      | lens file (.lens native, .dat pbrt / paper)                      |
+// | LENS          |      | lens file (.lens native, .dat pbrt / paper, .zmx Zemax)          |
 // | --focus       | m    | object distance from the sensor plane ("inf" = infinity)         |
 // | --aperture-mm | mm   | diaphragm diameter (default: as in the file)                     |
 // | --fstop       |      | f-number to open or close the diaphragm to (excludes the above)  |
@@ -266,7 +266,8 @@ void add_inspect_command(CLI::App& app, int& exit_code) {
         app.add_subcommand("inspect",
                            "Paraxial data of a lens: focal length, cardinal points, stop, pupils, "
                            "f-number; with --focus the sensor position");
-    cmd->add_option("lens", args->overrides.lens, "Lens file (.lens or pbrt .dat)")->required();
+    cmd->add_option("lens", args->overrides.lens, "Lens file (.lens, pbrt .dat or Zemax .zmx)")
+        ->required();
     camera::add_camera_options(*cmd, args->overrides,
                                camera::kOptionFocus | camera::kOptionFocusAtInfinity |
                                    camera::kOptionAperture | camera::kOptionShape);

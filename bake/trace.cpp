@@ -243,7 +243,7 @@ void add_trace_command(CLI::App& app, int& exit_code) {
         "trace",
         "Trace rays read from stdin (ox oy oz dx dy dz per line, lens space mm, dz < 0) exactly "
         "through the lens; print each ray leaving the first surface, or 'blocked INDEX REASON'");
-    cmd->add_option("lens", *lens_path, "Lens file (.lens or pbrt .dat)")->required();
+    cmd->add_option("lens", *lens_path, "Lens file (.lens, pbrt .dat or Zemax .zmx)")->required();
     cmd->callback([lens_path, &exit_code] { exit_code = run_trace(*lens_path); });
 }
 

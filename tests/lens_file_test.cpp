@@ -369,7 +369,7 @@ TEST_CASE("lens_file: load_lens reports files it cannot read", "[optics]") {
           data_dir + "no-such-lens.dat: cannot open the lens file: No such file or directory");
     const auto extension = load_lens(source_dir + "/CMakeLists.txt");
     REQUIRE_FALSE(extension);
-    CHECK(extension.error().find("unknown lens file extension '.txt' (known: .dat, .lens)") !=
+    CHECK(extension.error().find("unknown lens file extension '.txt' (known: .dat, .lens, .zmx)") !=
           std::string::npos);
 }
 

@@ -31,7 +31,7 @@ std::vector<CLI::Option*> add_camera_options(CLI::App& app, CameraOverrides& o,
                  ->check(CLI::IsMember(config::names(kCameraTypeNames))));
     }
     if (which & kOptionLens)
-        keep(app.add_option("--lens", o.lens, "lens file (.lens or pbrt .dat)"));
+        keep(app.add_option("--lens", o.lens, "lens file (.lens, pbrt .dat or Zemax .zmx)"));
     if (which & kOptionFocus) {
         const bool infinity = (which & kOptionFocusAtInfinity) != 0;
         keep(app.add_option("--focus", o.focus_m,

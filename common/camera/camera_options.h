@@ -6,7 +6,7 @@
 // | option               | unit | checked                 | meaning                             |
 // |----------------------|------|-------------------------|-------------------------------------|
 // | --camera             |      | realistic, thinlens, pinhole | the camera model               |
-// | --lens               |      | a file                  | lens file (.lens or pbrt .dat)      |
+// | --lens               |      | a file                  | lens file (.lens, .dat, .zmx)       |
 // | --focus              | m    | > 0 (inspect: or inf)   | sensor plane to the plane in focus  |
 // | --aperture-mm        | mm   | > 0 (not with --fstop)  | diaphragm (thin lens: lens) diameter|
 // | --fstop              |      | > 0                     | f-number                            |

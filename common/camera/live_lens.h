@@ -52,7 +52,7 @@ namespace lensbake::camera {
 
 // Everything that fixes the lens's camera rays (also the cache key's lens part).
 struct LensSetup {
-    std::string lens_path;              // lens file (.lens or pbrt .dat)
+    std::string lens_path;              // lens file (.lens, pbrt .dat or Zemax .zmx)
     double focus_m = 2.0;               // object distance from the sensor plane, metres
     std::optional<double> aperture_mm;  // diaphragm diameter; unset = as in the file
     std::optional<double> fstop;        // or the f-number to reach (exclusive with aperture_mm)

@@ -15,6 +15,7 @@
 #include "common/config/input_file.h"
 #include "common/optics/aperture_shape.h"
 #include "common/optics/glass.h"
+#include "common/optics/zemax.h"
 
 namespace lensbake::optics {
 namespace {
@@ -394,16 +395,17 @@ tl::expected<void, std::string> parse_glass(std::string_view name, Surface& s) {
     if (!glass) return Error(fmt::format("glass={}: {}", name, glass.error()));
     const SellmeierGlass& g = **glass;
     if (!(s.n_d > 1.0))
-        return Error(fmt::format("glass={}: the medium behind this row is air (n_d {})", g.name,
-                                 s.n_d));
+        return Error(
+            fmt::format("glass={}: the medium behind this row is air (n_d {})", g.name, s.n_d));
     constexpr double max_n_d_difference = 2e-3, max_v_d_difference = 0.5;
     if (std::abs(s.n_d - g.n_d) > max_n_d_difference)
         return Error(fmt::format("glass={}: its n_d {} differs from the row's {} by more than {}",
                                  g.name, g.n_d, s.n_d, max_n_d_difference));
     if (s.abbe_v_d != 0.0 && std::abs(s.abbe_v_d - g.v_d) > max_v_d_difference)
-        return Error(fmt::format("glass={}: its V_d {} differs from the row's {} by more than {} "
-                                 "(write '-' to take the glass's)",
-                                 g.name, g.v_d, s.abbe_v_d, max_v_d_difference));
+        return Error(
+            fmt::format("glass={}: its V_d {} differs from the row's {} by more than {} "
+                        "(write '-' to take the glass's)",
+                        g.name, g.v_d, s.abbe_v_d, max_v_d_difference));
     s.glass = std::string(g.name);
     return {};
 }
@@ -611,6 +613,10 @@ std::optional<std::string> asphere_problem(const Surface& s) {
 
 }  // namespace
 
+std::optional<std::string> lens_text_problem(std::string_view text, int& line) {
+    return non_text_reason(text, line);
+}
+
 tl::expected<void, std::string> validate(const Prescription& p) {
     const std::string file = p.path.empty() ? std::string("<lens>") : p.path;
     // "file:line: ..." for rows read from a file, "file: surface N: ..." for rows built in code
@@ -774,11 +780,16 @@ tl::expected<Prescription, std::string> load_lens(const std::string& path) {
             ? std::string()
             : lower(std::string_view(path).substr(dot));
     LensFormat format = LensFormat::native;
+    if (extension == ".zmx") {  // Zemax (optics/zemax.h): its own limits and encodings
+        const auto bytes = config::read_input_file(path, max_zemax_file_bytes, "lens file");
+        if (!bytes) return Error(bytes.error());
+        return parse_zemax(*bytes, path);
+    }
     if (extension == ".dat") {
         format = LensFormat::pbrt_dat;
     } else if (extension != ".lens") {
-        return Error(fmt::format("{}: unknown lens file extension '{}' (known: .dat, .lens)", path,
-                                 extension));
+        return Error(fmt::format("{}: unknown lens file extension '{}' (known: .dat, .lens, .zmx)",
+                                 path, extension));
     }
     // a regular file of at most max_lens_file_bytes (a FIFO or a device is refused unread)
     const auto text = config::read_input_file(path, max_lens_file_bytes, "lens file");

@@ -7,6 +7,7 @@
 // "file:line: message"; a Prescription that comes back is valid (see prescription.h).
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -33,8 +34,14 @@ inline constexpr double min_glass_edge_mm = 1e-3;
 tl::expected<Prescription, std::string> parse_lens(std::string_view text, LensFormat format,
                                                    std::string_view name_for_messages);
 
-// Reads a lens file; the format follows the extension (.dat = pbrt/paper, .lens = native).
+// Reads a lens file; the format follows the extension, case ignored (.dat = pbrt/paper, .lens =
+// native, .zmx = Zemax: optics/zemax.h).
 tl::expected<Prescription, std::string> load_lens(const std::string& path);
+
+// Why `text` is not a lens file's text (UTF-8, an optional byte order mark, no NUL or control
+// characters other than tab, LF and CRLF), with the 1-based line of the first offending byte in
+// `line`; nullopt when it is text. The readers of other formats (optics/zemax.h) share it.
+std::optional<std::string> lens_text_problem(std::string_view text, int& line);
 
 // Validates a prescription built in code (the parsers call this too). Errors name the row's
 // file line when it has one.
