@@ -30,8 +30,25 @@ struct DiagramArgs {
     int rays = 11;
 };
 
-// Writes `text` to `path` through a temporary file in the same folder and a rename, so that a
-// reader never sees a half-written file.
+tl::expected<void, std::string> run_diagram(const DiagramArgs& args) {
+    // the diagram is SVG: a .png (or any other) name would hold SVG text under a wrong name
+    std::string ext = std::filesystem::path(args.out_path).extension().string();
+    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext != ".svg")
+        return tl::unexpected(
+            fmt::format("--out: {}: the diagram is SVG: give a .svg file name", args.out_path));
+    const auto lens = optics::load_lens(find_lens_file(args.lens_path));
+    if (!lens) return tl::unexpected(lens.error());
+    optics::DiagramOptions options;
+    options.focus_m = args.focus_m;
+    options.rays_per_fan = args.rays;
+    const auto svg = optics::lens_diagram_svg(*lens, options);
+    if (!svg) return tl::unexpected(svg.error());
+    return write_atomically(args.out_path, *svg);
+}
+
+}  // namespace
+
 tl::expected<void, std::string> write_atomically(const std::string& path, const std::string& text) {
     const std::string tmp = fmt::format("{}.tmp{}", path, static_cast<long>(getpid()));
     {
@@ -56,30 +73,12 @@ tl::expected<void, std::string> write_atomically(const std::string& path, const 
     return {};
 }
 
-tl::expected<void, std::string> run_diagram(const DiagramArgs& args) {
-    // the diagram is SVG: a .png (or any other) name would hold SVG text under a wrong name
-    std::string ext = std::filesystem::path(args.out_path).extension().string();
-    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    if (ext != ".svg")
-        return tl::unexpected(
-            fmt::format("--out: {}: the diagram is SVG: give a .svg file name", args.out_path));
-    const auto lens = optics::load_lens(find_lens_file(args.lens_path));
-    if (!lens) return tl::unexpected(lens.error());
-    optics::DiagramOptions options;
-    options.focus_m = args.focus_m;
-    options.rays_per_fan = args.rays;
-    const auto svg = optics::lens_diagram_svg(*lens, options);
-    if (!svg) return tl::unexpected(svg.error());
-    return write_atomically(args.out_path, *svg);
-}
-
-}  // namespace
-
 void add_diagram_command(CLI::App& app, int& exit_code) {
     auto args = std::make_shared<DiagramArgs>();
     CLI::App* cmd = app.add_subcommand(
         "diagram", "Draw the lens as a layout diagram (SVG): elements, stop, sensor, ray fans");
-    cmd->add_option("lens", args->lens_path, "Lens file (.lens or pbrt .dat)")->required();
+    cmd->add_option("lens", args->lens_path, "Lens file (.lens, pbrt .dat or Zemax .zmx)")
+        ->required();
     cmd->add_option("--out,-o", args->out_path, "SVG file to write")->required();
     cmd->add_option("--focus", args->focus_m,
                     "Focus distance from the sensor plane, metres (default: infinity)")

@@ -1,4 +1,4 @@
-// bake: inspect, trace and draw lenses; bake lens caches.
+// bake: inspect, trace, draw and convert lenses; bake lens caches.
 #include <cstdio>
 
 #include "bake/commands.h"
@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
     lensbake::bake::add_diagram_command(app, exit_code);
     lensbake::bake::add_cache_command(app, exit_code);
     lensbake::bake::add_info_command(app, exit_code);
+    lensbake::bake::add_convert_command(app, exit_code);
     if (const auto done = lensbake::config::parse_command_line(app, argc, argv, "bake"))
         return *done;
     return exit_code;

@@ -199,6 +199,44 @@ TEST_CASE("zemax: every shipped lens written as .zmx reads back row by row, in e
     }
 }
 
+TEST_CASE(
+    "zemax: load_lens reads .zmx and .ZMX files; bake convert writes a .lens that reads "
+    "back the same and names its source",
+    "[optics][zemax]") {
+    const Prescription lens = load_ok(source_dir + "/lenses/canon-rf-50mm-f1.8.lens");
+    const std::string zmx = write_temp("canon.ZMX", to_utf16(to_zmx(lens, "\r\n"), false));
+    const Prescription read = load_ok(zmx);
+    require_same_rows(lens, read);
+    CHECK(read.path == zmx);
+
+    const std::string out = (lensbake::testing::temp_dir_named("zemax") / "canon.lens").string();
+    const auto r = lensbake::testing::run_command(
+        fmt::format("'{}/bake' convert '{}' -o '{}'", LENSBAKE_BIN_DIR, zmx, out));
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    std::ifstream in(out);
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    CHECK_THAT(text, Contains("# converted by bake convert from canon.ZMX"));
+    CHECK_THAT(text, Contains("source           Zemax file"));
+    const Prescription converted = load_ok(out);
+    REQUIRE(converted.surfaces.size() == read.surfaces.size());
+    for (size_t i = 0; i < read.surfaces.size(); ++i) {  // the native file is exact
+        CHECK(converted.surfaces[i].radius_mm == read.surfaces[i].radius_mm);
+        CHECK(converted.surfaces[i].asphere_a == read.surfaces[i].asphere_a);
+        CHECK(converted.surfaces[i].aperture_diameter_mm == read.surfaces[i].aperture_diameter_mm);
+    }
+
+    const auto inspect = lensbake::testing::run_command(
+        fmt::format("'{}/bake' inspect '{}'", LENSBAKE_BIN_DIR, zmx));
+    CHECK(inspect.exit_code == 0);
+    CHECK_THAT(inspect.output, Contains("effective focal length (EFL)       49.56"));
+
+    const auto not_lens = lensbake::testing::run_command(
+        fmt::format("'{}/bake' convert '{}' -o '{}.svg'", LENSBAKE_BIN_DIR, zmx, out));
+    CHECK(not_lens.exit_code != 0);
+    CHECK_THAT(not_lens.output, Contains("give a .lens file name"));
+}
+
 // --- (2) published designs typed in from their tables ---------------------------------------
 
 // US patent 2,673,491 (Tronnier), as W. J. Smith, Modern Lens Design, p. 312 tabulates it for a
