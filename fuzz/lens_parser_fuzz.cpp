@@ -1,7 +1,7 @@
 // libFuzzer target for the lens file parsers: feeds the bytes to parse_lens() as a pbrt .dat
-// file and as a native .lens file. Besides crashes and sanitizer reports it checks what the
-// parsers promise (lens_file.h, prescription.h): a lens that parses is valid, and an error
-// names the input and a line inside it.
+// file and as a native .lens file, and to parse_zemax() as a Zemax .zmx file. Besides crashes and
+// sanitizer reports it checks what the parsers promise (lens_file.h, prescription.h): a lens that
+// parses is valid, and an error names the input and a line inside it.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "common/optics/lens_file.h"
+#include "common/optics/zemax.h"
 
 namespace {
 
@@ -22,9 +23,10 @@ using namespace lensbake::optics;
     std::abort();
 }
 
-void check(std::string_view text, LensFormat format) {
-    constexpr std::string_view name = "fuzz";
-    const auto p = parse_lens(text, format, name);
+// Checks one parser's answer for `text`. A .zmx in UTF-16 has fewer lines than LF bytes (each
+// line feed is one of them), so the bound below holds for it too.
+template <typename Parsed>
+void check_result(std::string_view text, const Parsed& p, std::string_view name) {
     const long lines = 1 + std::count(text.begin(), text.end(), '\n');
     if (!p) {
         // "fuzz:<line>: message" with the line inside the input
@@ -49,11 +51,22 @@ void check(std::string_view text, LensFormat format) {
     if (!std::isfinite(last_vertex_z_mm(*p))) broken("lens length not finite", "");
 }
 
+void check(std::string_view text, LensFormat format) {
+    constexpr std::string_view name = "fuzz";
+    check_result(text, parse_lens(text, format, name), name);
+}
+
+void check_zemax(std::string_view text) {
+    constexpr std::string_view name = "fuzz";
+    check_result(text, parse_zemax(text, name), name);
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string_view text(reinterpret_cast<const char*>(data), size);
     check(text, LensFormat::pbrt_dat);
     check(text, LensFormat::native);
+    check_zemax(text);
     return 0;
 }

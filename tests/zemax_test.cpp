@@ -621,3 +621,12 @@ TEST_CASE("zemax: load_lens refuses a .zmx that is missing, with the path", "[op
     REQUIRE_FALSE(p);
     CHECK_THAT(p.error(), StartsWith("/nonexistent/lens.zmx"));
 }
+
+TEST_CASE("zemax: the fuzzer's .zmx seeds (tests/data/zemax) are lenses; UTF-16 and UTF-8 agree",
+          "[optics][zemax]") {
+    const std::string dir = source_dir + "/tests/data/zemax/";
+    for (const auto& e : std::filesystem::directory_iterator(dir)) load_ok(e.path().string());
+    require_same_rows(load_ok(dir + "double-gauss-100mm.zmx"),
+                      load_ok(dir + "double-gauss-100mm-utf16le.zmx"));
+    CHECK(load_ok(dir + "singlet-asphere.zmx").surfaces[2].asphere_a[0] == 1e-6);
+}
