@@ -15,12 +15,17 @@
 #include "common/config/input_file.h"
 #include "common/optics/aperture_shape.h"
 #include "common/optics/glass.h"
+#include "common/optics/lens_text.h"
 #include "common/optics/zemax.h"
 
 namespace lensbake::optics {
 namespace {
 
 using Error = tl::unexpected<std::string>;
+using lens_text::at_line;
+using lens_text::is_blank;
+using lens_text::parse_number;
+using lens_text::trim;
 
 // --- text -> lines --------------------------------------------------------------------------
 
@@ -36,20 +41,6 @@ struct LensText {
     std::vector<LensLine> lines;
     int last_line = 1;  // the file's last line, where "end of file" errors point
 };
-
-std::string at_line(std::string_view file, int line, std::string_view message) {
-    return fmt::format("{}:{}: {}", file, line, message);
-}
-
-bool is_blank(char c) {
-    return c == ' ' || c == '\t';
-}
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && is_blank(s.front())) s.remove_prefix(1);
-    while (!s.empty() && is_blank(s.back())) s.remove_suffix(1);
-    return s;
-}
 
 // Why `text` is not UTF-8 text without control characters (tab, LF and CRLF are fine), and the
 // 1-based line of the first offending byte; nullopt when it is text.
@@ -144,24 +135,6 @@ tl::expected<LensText, std::string> split_lines(std::string_view text, std::stri
     }
     out.last_line = std::max(number, 1);
     return out;
-}
-
-// A finite decimal number. std::from_chars accepts "inf" and "nan", so the result is checked.
-tl::expected<double, std::string> parse_number(std::string_view field, std::string_view column) {
-    std::string_view digits = field;
-    // from_chars rejects a leading '+', which hand-written tables sometimes carry
-    if (digits.size() > 1 && digits[0] == '+' && digits[1] != '-' && digits[1] != '+')
-        digits.remove_prefix(1);
-    double value = 0.0;
-    const char* const last = digits.data() + digits.size();
-    const auto [end, ec] = std::from_chars(digits.data(), last, value);
-    if (ec == std::errc::result_out_of_range)
-        return Error(fmt::format("{}: '{}' is out of range", column, field));
-    if (ec != std::errc() || end != last)
-        return Error(fmt::format("{}: expected a number, found '{}'", column, field));
-    if (!std::isfinite(value))
-        return Error(fmt::format("{}: '{}' is not a finite number", column, field));
-    return value;
 }
 
 std::string lower(std::string_view s) {

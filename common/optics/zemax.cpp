@@ -13,15 +13,16 @@
 
 #include "common/optics/glass.h"
 #include "common/optics/lens_file.h"
+#include "common/optics/lens_text.h"
 
 namespace lensbake::optics {
 namespace {
 
 using Error = tl::unexpected<std::string>;
-
-std::string at_line(std::string_view file, int line, std::string_view message) {
-    return fmt::format("{}:{}: {}", file, line, message);
-}
+using lens_text::at_line;
+using lens_text::is_blank;
+using lens_text::parse_number;
+using lens_text::trim;
 
 // --- bytes -> UTF-8 -------------------------------------------------------------------------
 
@@ -87,38 +88,11 @@ struct ZmxLine {
     std::string_view rest;                 // the text after the first field, trimmed
 };
 
-bool is_blank(char c) {
-    return c == ' ' || c == '\t';
-}
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && is_blank(s.front())) s.remove_prefix(1);
-    while (!s.empty() && is_blank(s.back())) s.remove_suffix(1);
-    return s;
-}
-
 std::string upper(std::string_view s) {
     std::string out(s);
     for (char& c : out)
         if (c >= 'a' && c <= 'z') c = static_cast<char>(c - 'a' + 'A');
     return out;
-}
-
-// A finite decimal number (Zemax writes "1.5E+000"); from_chars alone accepts "inf" and "nan".
-tl::expected<double, std::string> parse_number(std::string_view field, std::string_view what) {
-    std::string_view digits = field;
-    if (digits.size() > 1 && digits[0] == '+' && digits[1] != '-' && digits[1] != '+')
-        digits.remove_prefix(1);
-    double value = 0.0;
-    const char* const last = digits.data() + digits.size();
-    const auto [end, ec] = std::from_chars(digits.data(), last, value);
-    if (ec == std::errc::result_out_of_range)
-        return Error(fmt::format("{}: '{}' is out of range", what, field));
-    if (ec != std::errc() || end != last)
-        return Error(fmt::format("{}: expected a number, found '{}'", what, field));
-    if (!std::isfinite(value))
-        return Error(fmt::format("{}: '{}' is not a finite number", what, field));
-    return value;
 }
 
 // An integer in [lo, hi] ("3", also "3.0" as some writers print it).
