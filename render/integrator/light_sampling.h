@@ -10,17 +10,9 @@
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
-namespace lensbake::render {
+#include "render/scene/orthonormal_basis.h"
 
-// An orthonormal basis around a unit n (Duff et al. 2017, "Building an orthonormal basis,
-// revisited").
-inline void basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float c = n.x * n.y * a;
-    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * c, -sign * n.x);
-    b = glm::vec3(c, sign + n.y * n.y * a, -n.y);
-}
+namespace lensbake::render {
 
 struct SphereLightSample {
     glm::vec3 wi;             // unit direction toward the sphere

@@ -8,6 +8,8 @@
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 
+#include "render/scene/orthonormal_basis.h"
+
 namespace lensbake::render {
 
 namespace {
@@ -191,19 +193,9 @@ inline float fast_atan2(float y, float x) {
     return std::copysign(a, y);
 }
 
-// A unit tangent of a unit n: the first vector of Duff et al.'s orthonormal basis (2017,
-// "Building an orthonormal basis, revisited"), as render/integrator/light_sampling.h's basis().
-inline void tangent_basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float c = n.x * n.y * a;
-    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * c, -sign * n.x);
-    b = glm::vec3(c, sign + n.y * n.y * a, -n.y);
-}
-
 inline glm::vec3 any_tangent(const glm::vec3& n) {
     glm::vec3 t, b;
-    tangent_basis(n, t, b);
+    basis(n, t, b);
     return t;
 }
 
@@ -424,7 +416,7 @@ SurfaceHit EmbreeScene::surface(const glm::vec3& o, const glm::vec3& d, float t,
             const PlaneRecord& p = planes[prim_id];
             h.n_geometric = h.n_shading = p.normal;
             glm::vec3 axis_u, axis_v;
-            tangent_basis(p.normal, axis_u, axis_v);
+            basis(p.normal, axis_u, axis_v);
             const glm::vec3 r = h.p - p.point;
             h.uv = glm::vec2(glm::dot(r, axis_u), glm::dot(r, axis_v));
             h.dpdu = axis_u;
