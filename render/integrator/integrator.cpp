@@ -10,6 +10,7 @@
 #include <glm/geometric.hpp>
 
 #include "render/integrator/bsdf.h"
+#include "render/integrator/light_sample.h"
 #include "render/integrator/light_sampling.h"
 #include "render/volume/volume_integrator.h"
 
@@ -19,6 +20,29 @@ namespace {
 
 constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+// One light's sample through sample_light (light_sample.h), for the lights the paper did not
+// have: L cos / pdf, zero when it is below the surface or blocked; `d` its first dimension.
+template <bool kMedia>
+glm::vec3 sampled_light(const Integrator& in, const LightData& light, std::size_t i,
+                        const glm::vec3& p, const glm::vec3& n_s, const glm::vec3& n_g,
+                        const glm::vec3& origin, const SampleStream& samples, std::uint32_t d,
+                        [[maybe_unused]] int bounce, std::uint64_t& rays) {
+    const LightSample ls =
+        sample_light(light, p, n_s, n_g, samples.uniform(d), samples.uniform(d + 1));
+    const float cos_s = glm::dot(n_s, ls.wi);
+    if (!ls.valid || cos_s <= 0.0f) return glm::vec3(0.0f);
+    ++rays;
+    if (ls.to_infinity ? occluded(in, origin, ls.wi, kInfinity)
+                       : segment_occluded(in, origin, ls.target))
+        return glm::vec3(0.0f);
+    float tr = 1.0f;
+    if constexpr (kMedia)
+        tr = ls.to_infinity
+                 ? shadow_transmittance_to_infinity(in, origin, ls.wi, samples, bounce, i)
+                 : shadow_transmittance(in, origin, ls.target, samples, bounce, i);
+    return ls.value * (tr * cos_s);
+}
 
 // Irradiance-like sum over the lights at p: sum of L cos / pdf per light (one sample each), so
 // that reflected radiance = albedo / pi * sum. n_s, n_g: shading and geometric normals on the
@@ -106,71 +130,15 @@ glm::vec3 direct_light(const Integrator& in, const glm::vec3& p, const glm::vec3
                 sum += light.emission * (cos_s * 2.0f * kPi * one_minus_cos_max);
                 break;
             }
-            case LightKind::spot: {
-                glm::vec3 wi = light.position - p;
-                const float dist2 = glm::dot(wi, wi);
-                if (!(dist2 > 0.0f)) break;
-                wi /= std::sqrt(dist2);
-                const float cos_s = glm::dot(n_s, wi);
-                if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
-                const float falloff = spot_falloff(light, -glm::dot(wi, light.normal));
-                if (falloff == 0.0f) break;  // outside the cone: no shadow ray
-                ++rays;
-                if (segment_occluded(in, origin, light.position)) break;
-                float tr = 1.0f;
-                if constexpr (kMedia)
-                    tr = shadow_transmittance(in, origin, light.position, samples, bounce, i);
-                sum += light.emission * (tr * falloff * cos_s / dist2);
+            case LightKind::spot:
+            case LightKind::distant:
+                sum += sampled_light<kMedia>(in, light, i, p, n_s, n_g, origin, samples, d, bounce,
+                                             rays);
                 break;
-            }
-            case LightKind::distant: {
-                // a delta: E cos; a disc: uniform in its cone, L cos 2 pi (1 - cos_max)
-                const glm::vec3 wi = light.one_minus_cos > 0.0f
-                                         ? sample_cone(light.normal, light.one_minus_cos,
-                                                       samples.uniform(d), samples.uniform(d + 1))
-                                         : light.normal;
-                const float cos_s = glm::dot(n_s, wi);
-                if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
-                ++rays;
-                if (occluded(in, origin, wi, kInfinity)) break;
-                float tr = 1.0f;
-                if constexpr (kMedia)
-                    tr = shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i);
-                const float solid_angle =
-                    light.one_minus_cos > 0.0f ? 2.0f * kPi * light.one_minus_cos : 1.0f;
-                sum += light.emission * (tr * cos_s * solid_angle);
-                break;
-            }
             case LightKind::environment: {
-                if (light.map && light.sampling == EnvironmentSampling::uniform) {
-                    // uniform over the sphere: L cos 4 pi
-                    const float z = 1.0f - 2.0f * samples.uniform(d);
-                    const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
-                    const float phi = 2.0f * kPi * samples.uniform(d + 1);
-                    const glm::vec3 wi(r * std::cos(phi), z, r * std::sin(phi));
-                    const float cos_s = glm::dot(n_s, wi);
-                    if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f) break;
-                    ++rays;
-                    if (occluded(in, origin, wi, kInfinity)) break;
-                    float tr = 1.0f;
-                    if constexpr (kMedia)
-                        tr = shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i);
-                    sum += environment_radiance(light, wi) * (tr * cos_s * 4.0f * kPi);
-                    break;
-                }
-                if (light.map && light.sampling == EnvironmentSampling::luminance) {
-                    // by the map's luminance: L cos / pdf
-                    const EnvironmentSample es =
-                        sample_environment(*light.map, samples.uniform(d), samples.uniform(d + 1));
-                    const glm::vec3 wi = light.from_map * es.wi;
-                    const float cos_s = glm::dot(n_s, wi);
-                    if (cos_s <= 0.0f || glm::dot(n_g, wi) <= 0.0f || !(es.pdf > 0.0f)) break;
-                    ++rays;
-                    if (occluded(in, origin, wi, kInfinity)) break;
-                    float tr = 1.0f;
-                    if constexpr (kMedia)
-                        tr = shadow_transmittance_to_infinity(in, origin, wi, samples, bounce, i);
-                    sum += es.radiance * (tr * cos_s / es.pdf);
+                if (light.map && light.sampling != EnvironmentSampling::cosine) {
+                    sum += sampled_light<kMedia>(in, light, i, p, n_s, n_g, origin, samples, d,
+                                                 bounce, rays);
                     break;
                 }
                 // cosine-weighted hemisphere: L cos / (cos / pi) = pi L
