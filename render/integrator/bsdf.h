@@ -284,6 +284,18 @@ struct Sample {
     float radiance_scale = 1.0f;
 };
 
+// A sample of a smooth part weighed against the whole mixture (one-sample MIS over the parts):
+// pdf and weight f cos / pdf from evaluate() at its direction; the weight stays 0 where the
+// mixture has no density there.
+inline Sample with_mixture_weight(const Material& m, const glm::vec3& n, const glm::vec3& n_g,
+                                  const glm::vec3& wo, Sample s) {
+    const Eval e = evaluate(m, n, n_g, wo, s.wi);
+    if (!(e.pdf > 0.0f)) return s;
+    s.pdf = e.pdf;
+    s.weight = e.f_cos / e.pdf;
+    return s;
+}
+
 // A direction from the whole BSDF. u0, u1: the direction; u_lobe: the choice between parts
 // (and between reflection and refraction). `entering`: wo is on the outside of the surface (the
 // side its geometric normal faces), which for glass decides which index is on which side.
@@ -356,11 +368,7 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
         float cos_i;
         s.wi = sample_cosine_hemisphere(n, u0, u1, cos_i);
         if (glm::dot(n_g, s.wi) <= 0.0f) return s;
-        const Eval e = evaluate(m, n, n_g, wo, s.wi);
-        if (!(e.pdf > 0.0f)) return s;
-        s.pdf = e.pdf;
-        s.weight = e.f_cos / e.pdf;
-        return s;
+        return with_mixture_weight(m, n, n_g, wo, s);
     }
     const bool smooth_metal = m.kind == MaterialKind::conductor && m.roughness == 0.0f;
     if (m.kind == MaterialKind::mirror || smooth_metal) {
@@ -380,11 +388,7 @@ inline Sample sample(const Material& m, const glm::vec3& n, const glm::vec3& n_g
     if (sample_ggx(wo_local, ggx_alpha(m), u0, u1, wi_local, m_local) == 0.0f) return s;
     s.wi = glm::normalize(wi_local.x * t + wi_local.y * b + wi_local.z * n);
     if (glm::dot(n_g, s.wi) <= 0.0f) return s;
-    const Eval e = evaluate(m, n, n_g, wo, s.wi);
-    if (!(e.pdf > 0.0f)) return s;
-    s.pdf = e.pdf;
-    s.weight = e.f_cos / e.pdf;
-    return s;
+    return with_mixture_weight(m, n, n_g, wo, s);
 }
 
 }  // namespace lensbake::render::bsdf

@@ -76,14 +76,8 @@ tl::expected<ObjData, std::string> parse_obj(std::string_view text, const std::s
     std::vector<std::string_view> fields;
     std::size_t line_number = 0;
     std::size_t at = 0;
-    while (at < text.size()) {
-        std::size_t end = text.find('\n', at);
-        if (end == std::string_view::npos) end = text.size();
-        std::string_view line = text.substr(at, end - at);
-        at = end + 1;
-        ++line_number;
-        if (const std::size_t hash = line.find('#'); hash != std::string_view::npos)
-            line = line.substr(0, hash);
+    std::string_view line;
+    while (text::next_line(text, at, line_number, line)) {
         split_fields(line, fields);
         if (fields.empty()) continue;
         const auto fail = [&](std::string message) {

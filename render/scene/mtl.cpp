@@ -29,14 +29,8 @@ tl::expected<MtlLibrary, std::string> load_mtl(const std::string& path) {
     std::size_t line_number = 0;
     const std::string_view all(*text);
     std::size_t at = 0;
-    while (at < all.size()) {
-        std::size_t end = all.find('\n', at);
-        if (end == std::string_view::npos) end = all.size();
-        std::string_view line = all.substr(at, end - at);
-        at = end + 1;
-        ++line_number;
-        if (const std::size_t hash = line.find('#'); hash != std::string_view::npos)
-            line = line.substr(0, hash);
+    std::string_view line;
+    while (text::next_line(all, at, line_number, line)) {
         text::split_fields(line, fields);
         if (fields.empty()) continue;
         const auto fail = [&](const std::string& message) {

@@ -27,6 +27,21 @@ inline void split_fields(std::string_view line, std::vector<std::string_view>& f
     }
 }
 
+// The next line of `text` from `at` (moved past it, line_number counted), its '#' comment cut
+// off; false at the end of the text.
+inline bool next_line(std::string_view text, std::size_t& at, std::size_t& line_number,
+                      std::string_view& line) {
+    if (at >= text.size()) return false;
+    std::size_t end = text.find('\n', at);
+    if (end == std::string_view::npos) end = text.size();
+    line = text.substr(at, end - at);
+    at = end + 1;
+    ++line_number;
+    if (const std::size_t hash = line.find('#'); hash != std::string_view::npos)
+        line = line.substr(0, hash);
+    return true;
+}
+
 // A number that a float holds finitely (positions and normals are stored as floats).
 inline std::optional<float> parse_float(std::string_view field) {
     if (!field.empty() && field.front() == '+') field.remove_prefix(1);
