@@ -165,7 +165,8 @@ tl::expected<RenderResult, std::string> render(const Scene& scene, const SceneCa
     geometry->sphere_texture_coordinates =
         std::any_of(scene.materials.begin(), scene.materials.end(),
                     [](const Material& m) { return m.textured(); });
-    Integrator integrator = make_integrator(scene, *geometry);
+    Integrator integrator;  // in the arena: its set-up (albedo tables) uses `threads` at most
+    arena.execute([&] { integrator = make_integrator(scene, *geometry); });
     std::atomic<std::uint64_t> untraceable_rays{0};
     integrator.untraceable_rays = &untraceable_rays;
     // participating media: only a scene with volumes has any (and renders with radiance<true>)

@@ -1,5 +1,7 @@
 #include "render/integrator/bsdf.h"
 
+#include <tbb/parallel_for.h>
+
 namespace lensbake::render::bsdf {
 
 SpecularAlbedoTable make_specular_albedo_table(float ior) {
@@ -9,7 +11,9 @@ SpecularAlbedoTable make_specular_albedo_table(float ior) {
     constexpr int n = SpecularAlbedoTable::kSize;
     SpecularAlbedoTable table;
     table.ior = ior;
-    for (int j = 0; j < n; ++j) {
+    // rows in parallel: 1M visible-normal samples take 40 ms of a render's set-up on one core;
+    // each entry is its own sum, so the table is the same on any thread count
+    tbb::parallel_for(0, n, [&](int j) {
         const float roughness = static_cast<float>(j) / (n - 1);
         const float alpha = std::max(roughness * roughness, kMinAlpha);
         for (int i = 0; i < n; ++i) {
@@ -25,7 +29,7 @@ SpecularAlbedoTable make_specular_albedo_table(float ior) {
                 }
             table.values[j * n + i] = static_cast<float>(sum / (kSide * kSide));
         }
-    }
+    });
     return table;
 }
 
