@@ -5,6 +5,7 @@
 #   integrator/  surface light transport and light sampling
 #   texture/     image textures (PNG, EXR), the texture cache, environment maps
 #   volume/      media, grids (OpenVDB in a module of its own), the volume integrator
+#   import/      scene files of other programs (pbrt-v4, glTF 2.0) read into native scenes
 #   bench/       `render bench`: run time against error (library lensbake_render_bench)
 # The core library lensbake_render is every folder but bench/; the tests link it
 # (tests/render_*_test.cpp), and only the benchmark's test links lensbake_render_bench.
@@ -23,7 +24,8 @@ target_link_libraries(OpenVDB::openvdb INTERFACE TBB::tbb ${OPENVDB_IMATH_LIBRAR
 file(GLOB LENSBAKE_RENDER_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/scene/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/camera/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/frame/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/integrator/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/volume/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/texture/*.cpp)
+     ${CMAKE_CURRENT_SOURCE_DIR}/volume/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/texture/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/import/*.cpp)
 list(REMOVE_ITEM LENSBAKE_RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/volume/grid_openvdb.cpp)
 add_library(lensbake_render STATIC ${LENSBAKE_RENDER_SOURCES})
 target_link_libraries(lensbake_render PUBLIC lensbake_common embree

@@ -1,0 +1,41 @@
+#pragma once
+// Importers: scene files of other programs (pbrt-v4 `.pbrt`, glTF 2.0 `.gltf`/`.glb`) read into
+// a native scene, the JSON object docs/scene-format.md describes. `render SCENE` parses what an
+// importer returns exactly as it parses a `.json` file (render/scene/scene_file.h), and `render
+// convert SCENE --out scene.json` writes it: so every importer is tested through one path, and a
+// user can edit what it made. What each importer maps, approximates and refuses: docs/import.md.
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <tl/expected.hpp>
+
+namespace lensbake::render {
+
+struct ImportOptions {
+    // The folder that file names in the native scene are written relative to: the imported
+    // file's folder when rendering, the output's folder for `render convert`. Empty: the
+    // imported file's folder.
+    std::string paths_relative_to;
+    // Every unsupported directive, parameter or extension becomes an error instead of a note.
+    bool strict = false;
+};
+
+struct Imported {
+    nlohmann::json scene;  // a native scene (docs/scene-format.md)
+    // What was dropped or approximated, each once: "file:line: ..." (pbrt) or
+    // "file: /json/pointer: ..." (glTF). `render` prints them as notes.
+    std::vector<std::string> notes;
+};
+
+// pbrt-v4 scene files (render/import/pbrt.cpp). Errors: "file:line: message".
+tl::expected<Imported, std::string> import_pbrt(const std::string& path,
+                                                const ImportOptions& options);
+
+// glTF 2.0, `.gltf` (JSON and its buffers) or `.glb` (render/import/gltf.cpp). Errors:
+// "file: message" or "file: /json/pointer: message".
+tl::expected<Imported, std::string> import_gltf(const std::string& path,
+                                                const ImportOptions& options);
+
+}  // namespace lensbake::render
