@@ -15,8 +15,14 @@ add_executable(scene_file_fuzz scene_file_fuzz.cpp)
 target_link_libraries(scene_file_fuzz PRIVATE lensbake_render)
 target_link_options(scene_file_fuzz PRIVATE -fsanitize=fuzzer)
 
+# ply_mesh_fuzz: PLY meshes through render::parse_ply() (its checks, then Assimp's loader)
+add_executable(ply_mesh_fuzz ply_mesh_fuzz.cpp)
+target_link_libraries(ply_mesh_fuzz PRIVATE lensbake_render)
+target_link_options(ply_mesh_fuzz PRIVATE -fsanitize=fuzzer)
+
 # where the long runs keep the inputs they find (fuzz/README.md); libFuzzer wants them to exist
-file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene
+     ${CMAKE_BINARY_DIR}/corpus-ply)
 
 # The scene fuzzer's seeds, scenes/*.json and its past findings (tests/data/fuzz-crashes/), as a
 # list for -seed_inputs=@build-fuzz/seeds-scene.txt (comma-separated, no newline): the scenes

@@ -310,9 +310,10 @@ void clip_ears(const std::vector<glm::dvec2>& q, std::vector<glm::uvec3>& out) {
     out.emplace_back(prev[v], v, next[v]);
 }
 
-// Corner index triples (into the face) of a face's triangles.
-tl::expected<void, std::string> triangulate(const std::vector<glm::dvec3>& p,
-                                            std::vector<glm::uvec3>& out) {
+}  // namespace
+
+tl::expected<void, std::string> triangulate_face(const std::vector<glm::dvec3>& p,
+                                                 std::vector<glm::uvec3>& out) {
     out.clear();
     const auto n = static_cast<std::uint32_t>(p.size());
     if (n == 3) {
@@ -344,8 +345,6 @@ tl::expected<void, std::string> triangulate(const std::vector<glm::dvec3>& p,
     }
     return {};
 }
-
-}  // namespace
 
 void compute_vertex_normals(TriangleMesh& mesh) {
     mesh.normals.assign(mesh.positions.size(), glm::vec3(0.0f));
@@ -449,7 +448,7 @@ tl::expected<TriangleMesh, std::string> load_obj(const std::string& path) {
         for (std::size_t k = 0; k < face.count; ++k)
             points[k] = glm::dvec3(
                 obj.positions[static_cast<std::size_t>(obj.corners[face.first + k].position)]);
-        if (auto ok = triangulate(points, triangles); !ok)
+        if (auto ok = triangulate_face(points, triangles); !ok)
             return tl::unexpected(fmt::format("{}:{}: {}", path, face.line, ok.error()));
         for (const glm::uvec3& t : triangles)
             mesh.triangles.emplace_back(vertex(obj.corners[face.first + t.x]),

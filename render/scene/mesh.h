@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include <glm/fwd.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <tl/expected.hpp>
@@ -55,6 +56,12 @@ struct TriangleMesh {
 // triangles) or "path:line: message" (a malformed statement, an index out of range, a face that
 // cannot be triangulated).
 tl::expected<TriangleMesh, std::string> load_obj(const std::string& path);
+
+// Corner index triples (into the face) of a polygon's triangles: a fan when it is convex (quads
+// along their shorter diagonal), ear clipping up to kMaxConcaveFaceVertices corners otherwise.
+// Errors name the problem only; the caller adds file and line.
+tl::expected<void, std::string> triangulate_face(const std::vector<glm::dvec3>& corners,
+                                                 std::vector<glm::uvec3>& out);
 
 // Area-weighted vertex normals: the sum of cross(e1, e2) of the faces around each vertex.
 void compute_vertex_normals(TriangleMesh& mesh);

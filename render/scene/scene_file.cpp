@@ -1,5 +1,6 @@
 #include "render/scene/scene_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -11,6 +12,7 @@
 
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
+#include "render/scene/ply.h"
 #include "render/texture/environment_map.h"
 #include "render/texture/image_texture.h"
 #include "render/texture/texture_cache.h"
@@ -249,9 +251,53 @@ struct Reader {
             f.fail("edge_v", "edge_u and edge_v must not be zero or parallel");
     }
 
+    // "matrix": 16 numbers, row by row, an affine map (its last row 0 0 0 1) that is not
+    // singular; as glm keeps columns, m[c][r] is element (r, c).
+    glm::dmat4 matrix(JsonFields& f) {
+        for (const char* key : {"translate", "rotate_deg", "scale"})
+            if (f.has(key)) {
+                f.fail(key, "not together with \"matrix\" (the matrix is the whole transform)");
+                return glm::dmat4(1.0);
+            }
+        const json& v = *f.get("matrix");
+        const bool numbers =
+            v.is_array() && v.size() == 16 && std::all_of(v.begin(), v.end(), [](const json& x) {
+                return x.is_number() && std::isfinite(x.get<double>()) &&
+                       std::abs(x.get<double>()) <= kMaxCoordinate_m;
+            });
+        if (!numbers) {
+            f.fail("matrix",
+                   fmt::format("expected 16 finite numbers (a 4 x 4 matrix, row by row), "
+                               "each of magnitude at most {}, got {}",
+                               config::number_text(kMaxCoordinate_m), config::describe_json(v)));
+            return glm::dmat4(1.0);
+        }
+        glm::dmat4 m(1.0);
+        for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c)
+                m[c][r] = v[static_cast<std::size_t>(4 * r + c)].get<double>();
+        if (m[0][3] != 0.0 || m[1][3] != 0.0 || m[2][3] != 0.0 || m[3][3] != 1.0) {
+            f.fail("matrix", "its last row must be 0 0 0 1 (an affine transform: no projection)");
+            return glm::dmat4(1.0);
+        }
+        const glm::dmat3 linear(m);
+        const double columns =
+            glm::length(linear[0]) * glm::length(linear[1]) * glm::length(linear[2]);
+        if (!(std::abs(glm::determinant(linear)) > 1e-9 * columns && columns > 0.0)) {
+            f.fail("matrix", "it is singular (it flattens space: a zero scale or parallel axes)");
+            return glm::dmat4(1.0);
+        }
+        return m;
+    }
+
     glm::dmat4 transform(JsonFields& parent) {
         JsonFields f = parent.object("transform");
         if (!f.valid()) return glm::dmat4(1.0);
+        if (f.has("matrix")) {
+            const glm::dmat4 m = matrix(f);
+            set_error(f.finish());
+            return m;
+        }
         const glm::dvec3 translate =
             f.vec3_within("translate", glm::dvec3(0.0), kMaxCoordinate_m, "m");
         const glm::dvec3 rotate_deg = f.vec3("rotate_deg", glm::dvec3(0.0));
@@ -293,7 +339,9 @@ struct Reader {
             const glm::dvec3 q(m.scene_from_mesh * glm::dvec4(p, 1.0));
             if (!(glm::all(glm::lessThanEqual(glm::abs(q), glm::dvec3(kMaxCoordinate_m))))) {
                 f.fail(
-                    f.has("transform") ? "transform" : "file",
+                    f.has("transform") ? "transform"
+                    : f.has("mesh")    ? "mesh"
+                                       : "file",
                     fmt::format("the mesh reaches [{}, {}, {}] m in the scene: beyond |x|, "
                                 "|y|, |z| <= {} m",
                                 config::number_text(q.x), config::number_text(q.y),
@@ -303,11 +351,117 @@ struct Reader {
         }
     }
 
+    // A flat array at `key` of whole numbers (`integers`) or finite floats, `width` to an
+    // element; empty and a problem on `f` when it is not one.
+    template <typename T>
+    std::vector<T> flat_array(JsonFields& f, std::string_view key, std::size_t width,
+                              bool required) {
+        std::vector<T> out;
+        const json* v = f.get(key);
+        if (!v) {
+            if (required) f.fail(key, "missing (a flat array of numbers)");
+            return out;
+        }
+        const auto what = std::is_integral_v<T> ? "whole numbers from 0" : "finite numbers";
+        if (!v->is_array() || v->size() % width != 0 || v->empty()) {
+            f.fail(key,
+                   fmt::format("expected a flat array of {}, {} per vertex or triangle, got {}",
+                               what, width, config::describe_json(*v)));
+            return out;
+        }
+        out.reserve(v->size());
+        for (std::size_t i = 0; i < v->size(); ++i) {
+            const json& x = (*v)[i];
+            const bool good = std::is_integral_v<T>
+                                  ? x.is_number_unsigned() &&
+                                        x.get<std::uint64_t>() <= std::numeric_limits<T>::max()
+                                  : x.is_number() && std::isfinite(x.get<double>()) &&
+                                        std::abs(x.get<double>()) <= kMaxCoordinate_m;
+            if (!good) {
+                f.fail(key, fmt::format("element {}: expected one of {}{}, got {}", i, what,
+                                        std::is_integral_v<T> ? "" : " of magnitude at most 1e6",
+                                        config::describe_json(x)));
+                return {};
+            }
+            out.push_back(x.get<T>());
+        }
+        return out;
+    }
+
+    // A named mesh of the top-level "meshes" block: its vertices and triangles in the scene file.
+    TriangleMesh inline_mesh(JsonFields& f, const std::string& name) {
+        TriangleMesh m;
+        m.path = fmt::format("{}: meshes.{}", scene.file, config::printable(name));
+        const auto p = flat_array<float>(f, "positions", 3, true);
+        const auto t = flat_array<std::uint32_t>(f, "indices", 3, true);
+        const auto n = flat_array<float>(f, "normals", 3, false);
+        const auto uv = flat_array<float>(f, "uvs", 2, false);
+        if (!f.ok()) return m;
+        const std::size_t vertices = p.size() / 3;
+        if (!n.empty() && n.size() != p.size())
+            f.fail("normals", fmt::format("{} normals for {} positions", n.size() / 3, vertices));
+        if (!uv.empty() && uv.size() / 2 != vertices)
+            f.fail("uvs", fmt::format("{} uvs for {} positions", uv.size() / 2, vertices));
+        for (std::size_t i = 0; i < t.size() && f.ok(); ++i)
+            if (t[i] >= vertices)
+                f.fail("indices", fmt::format("element {}: refers to vertex {} (there are {})", i,
+                                              t[i], vertices));
+        if (!f.ok()) return m;
+        for (std::size_t i = 0; i < vertices; ++i)
+            m.positions.emplace_back(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+        for (std::size_t i = 0; i < t.size(); i += 3)
+            m.triangles.emplace_back(t[i], t[i + 1], t[i + 2]);
+        for (std::size_t i = 0; i < uv.size(); i += 2) m.uvs.emplace_back(uv[i], uv[i + 1]);
+        if (n.empty()) {
+            compute_vertex_normals(m);
+        } else {
+            for (std::size_t i = 0; i < n.size(); i += 3) {
+                const glm::vec3 v(n[i], n[i + 1], n[i + 2]);
+                const float len = glm::length(v);
+                m.normals.push_back(len > 0.0f ? v / len : glm::vec3(0, 0, 1));
+            }
+            m.normals_from_file = true;
+        }
+        return m;
+    }
+
+    std::map<std::string, int> mesh_of_name;  // "meshes" block name -> Scene::meshes index
+
+    void read_meshes(JsonFields& top) {
+        const json* block = top.get("meshes");
+        if (!block) return;
+        if (!block->is_object()) {
+            top.fail("meshes", fmt::format("expected an object of named meshes, got {}",
+                                           config::describe_json(*block)));
+            set_error(top.finish());  // now: the shapes that name its meshes come next
+            return;
+        }
+        for (const auto& [name, value] : block->items()) {
+            JsonFields f(value, scene.file, fmt::format("meshes.{}", config::printable(name)));
+            TriangleMesh m = inline_mesh(f, name);
+            if (!set_error(f.finish())) return;
+            mesh_of_name.emplace(name, static_cast<int>(scene.meshes.size()));
+            scene.meshes.push_back(std::move(m));
+        }
+    }
+
     int mesh(JsonFields& f) {
+        if (f.has("mesh")) {
+            if (f.has("file")) {
+                f.fail("mesh", "not together with \"file\" (a shape is one mesh)");
+                return 0;
+            }
+            const std::string name = f.required_string("mesh");
+            if (!f.ok()) return 0;
+            if (auto it = mesh_of_name.find(name); it != mesh_of_name.end()) return it->second;
+            f.fail("mesh", fmt::format("no mesh \"{}\" in the scene's \"meshes\"",
+                                       config::printable(name)));
+            return 0;
+        }
         const std::string path = f.required_file("file", dir);
         if (!f.ok()) return 0;
         if (auto it = mesh_of_file.find(path); it != mesh_of_file.end()) return it->second;
-        auto loaded = load_obj(path);
+        auto loaded = is_ply_file(path) ? load_ply(path) : load_obj(path);
         if (!loaded) {
             f.fail("file", loaded.error());
             return 0;
@@ -875,8 +1029,8 @@ tl::expected<Scene, std::string> read_scene(const json& root, const std::string&
 
     // Unknown top-level keys first: a misspelt block name would otherwise go unnoticed.
     JsonFields top(root, file, "");
-    for (const char* key :
-         {"description", "camera", "film", "render", "materials", "shapes", "lights", "volumes"})
+    for (const char* key : {"description", "camera", "film", "render", "materials", "meshes",
+                            "shapes", "lights", "volumes"})
         top.get(key);
     if (auto known = top.finish(); !known) return tl::unexpected(known.error());
     top.string("description", "");
@@ -894,6 +1048,8 @@ tl::expected<Scene, std::string> read_scene(const json& root, const std::string&
     if (!r.set_error(top.finish())) return tl::unexpected(r.error);
 
     r.read_materials(top);
+    if (!r.error.empty()) return tl::unexpected(r.error);
+    r.read_meshes(top);
     if (!r.error.empty()) return tl::unexpected(r.error);
     r.read_shapes(top);
     if (!r.error.empty()) return tl::unexpected(r.error);

@@ -1,0 +1,37 @@
+#pragma once
+// Triangle meshes from PLY files (Stanford polygon files, ASCII and binary, either byte order),
+// read by Assimp's PLY loader (Debian's libassimp-dev). What lensbake takes from a file: the
+// `vertex` element's x, y, z (and nx, ny, nz when it has them; u, v or s, t or texture_u,
+// texture_v as its uv), and the `face` element's vertex index lists (polygons are triangulated).
+// Other elements and properties (colours, edges, materials) are ignored. Vertex normals are the
+// file's when it has them, else area-weighted face normals (compute_vertex_normals).
+//
+// Before Assimp sees a byte, the header is read and checked here: the `ply` magic line, a
+// known format, every element's count against what the file's size can hold (an "element vertex
+// 4000000000" in a 1 kB file is refused instead of allocated), a vertex element with x, y and z,
+// a face element with a vertex index list. After it, every position must be finite and every
+// index name a vertex. Errors: "path: message" or "path:line: message" (header lines).
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+#include <tl/expected.hpp>
+
+#include "render/scene/mesh.h"
+
+namespace lensbake::render {
+
+// At most 2^28 vertices and as many faces: 12 GiB of vertex data, far past any scanned mesh.
+inline constexpr std::uint64_t kMaxPlyElementCount = std::uint64_t{1} << 28;
+
+// Reads a PLY file of at most config::kMaxMeshFileBytes.
+tl::expected<TriangleMesh, std::string> load_ply(const std::string& path);
+
+// The same, from the file's bytes; `path` names it in messages.
+tl::expected<TriangleMesh, std::string> parse_ply(std::string_view bytes, const std::string& path);
+
+// Whether a mesh file name ends in .ply (case ignored): read as PLY, else as OBJ.
+bool is_ply_file(std::string_view path);
+
+}  // namespace lensbake::render
