@@ -15,8 +15,15 @@ add_executable(scene_file_fuzz scene_file_fuzz.cpp)
 target_link_libraries(scene_file_fuzz PRIVATE lensbake_render)
 target_link_options(scene_file_fuzz PRIVATE -fsanitize=fuzzer)
 
+# pbrt_import_fuzz: pbrt scene files through render::import_pbrt_text(), the result through
+# render::parse_scene()
+add_executable(pbrt_import_fuzz pbrt_import_fuzz.cpp)
+target_link_libraries(pbrt_import_fuzz PRIVATE lensbake_render)
+target_link_options(pbrt_import_fuzz PRIVATE -fsanitize=fuzzer)
+
 # where the long runs keep the inputs they find (fuzz/README.md); libFuzzer wants them to exist
-file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene
+     ${CMAKE_BINARY_DIR}/corpus-pbrt)
 
 # The scene fuzzer's seeds, scenes/*.json and its past findings (tests/data/fuzz-crashes/), as a
 # list for -seed_inputs=@build-fuzz/seeds-scene.txt (comma-separated, no newline): the scenes

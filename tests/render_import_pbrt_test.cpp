@@ -12,6 +12,7 @@
 #include <catch2/catch.hpp>
 #include <glm/trigonometric.hpp>
 
+#include "common/image/image_io.h"
 #include "common/image/metrics.h"
 #include "render/camera/scene_camera.h"
 #include "render/frame/renderer.h"
@@ -380,9 +381,8 @@ TEST_CASE("pbrt import: bad input is an error naming file and line", "[render][i
         {"Shape \"sphere\"", "scene.pbrt:1: Shape before WorldBegin"},
         {"WorldBegin\nShape \"sphere\" \"float radius\" 1e999",
          "scene.pbrt:2: Shape: parameter \"radius\": expected a finite number, got '1e999'"},
-        {"WorldBegin\nLightSource \"infinite\" \"string filename\" \"sky.exr\"",
-         "scene.pbrt:2: LightSource \"infinite\": the environment image \"sky.exr\" is not "
-         "converted"},
+        {"WorldBegin\nLightSource \"infinite\" \"string filename\" \"no-sky.exr\"",
+         "scene.pbrt:2: "},
         {"WorldBegin\nShape \"sphere\" \"float radius\"",
          "scene.pbrt:2: Shape: parameter "
          "\"radius\" has no value"},
@@ -439,4 +439,81 @@ TEST_CASE("pbrt import: the seeds of the fuzzer import or fail cleanly", "[rende
         CHECK_THAT(r.error(), StartsWith(entry.path().string()));
     }
     CHECK(seeds >= 3);
+}
+
+TEST_CASE(
+    "pbrt import: a one-sided area light on a parallelogram is a native quad light facing "
+    "pbrt's normal",
+    "[render][import][pbrt]") {
+    // a patch in pbrt's y = 2 plane wound so that its normal is -y (down); the mirror negates z
+    const Imported down = import_ok(R"(WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [3 3 3]
+  Shape "bilinearmesh" "point3 P" [0 2 0  1 2 0  0 2 1  1 2 1]
+AttributeEnd
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [3 3 3]
+  ReverseOrientation
+  Shape "trianglemesh" "point3 P" [0 3 0  1 3 0  1 3 1  0 3 1] "integer indices" [0 1 2 0 2 3]
+AttributeEnd
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [3 3 3] "bool twosided" true
+  Shape "bilinearmesh" "point3 P" [0 4 0  1 4 0  0 4 1  1 4 1]
+AttributeEnd
+)");
+    const json& s = down.scene;
+    CAPTURE(s.dump(2));
+    REQUIRE(s["lights"].size() == 2);
+    const auto normal_y = [](const json& quad) {
+        const glm::dvec3 u(quad["edge_u"][0], quad["edge_u"][1], quad["edge_u"][2]);
+        const glm::dvec3 v(quad["edge_v"][0], quad["edge_v"][1], quad["edge_v"][2]);
+        return glm::normalize(glm::cross(u, v)).y;
+    };
+    // pbrt: cross(p10 - p00, p01 - p00) = cross(+x, +z) = -y
+    CHECK(s["lights"][0]["type"] == "quad");
+    CHECK(normal_y(s["lights"][0]) == Approx(-1.0));
+    // (0 1 2): cross(+x, +x +z) = -y; reversed: +y
+    CHECK(normal_y(s["lights"][1]) == Approx(1.0));
+    // two-sided: an emissive surface (native emissive surfaces glow on both sides)
+    REQUIRE(s["shapes"].size() == 1);
+    CHECK(s["materials"][s["shapes"][0]["material"].get<std::string>()]["type"] == "emissive");
+}
+
+TEST_CASE(
+    "pbrt import: infinite lights: a constant, a lat-long map turned about +y; pbrt-v4's "
+    "octahedral maps are refused",
+    "[render][import][pbrt]") {
+    image::Image latlong;
+    latlong.width = 8;
+    latlong.height = 4;
+    latlong.pixels.assign(32, glm::vec3(0.5f));
+    REQUIRE(image::write_image((temp_dir() / "sky-latlong.exr").string(), latlong));
+    image::Image square = latlong;
+    square.width = square.height = 4;
+    square.pixels.resize(16);
+    REQUIRE(image::write_image((temp_dir() / "sky-square.exr").string(), square));
+
+    // pbrt-v3's usual sky: Rotate -90 about x puts the map's zenith (+z) on +y
+    const Imported sky = import_ok(R"(WorldBegin
+AttributeBegin
+  Rotate -90 1 0 0
+  LightSource "infinite" "string filename" "sky-latlong.exr" "float scale" 2
+AttributeEnd
+)");
+    const json& env = sky.scene["lights"][0];
+    CAPTURE(env.dump());
+    CHECK(env["map"] == "sky-latlong.exr");
+    CHECK(env["scale"].get<double>() == Approx(2.0));
+    CHECK(env["rotate_deg"].get<double>() == Approx(90.0));
+    CHECK(parse(sky.scene.dump(), "sky.json").lights.size() == 1);
+
+    CHECK_THAT(error_of("WorldBegin\nLightSource \"infinite\" \"string filename\" "
+                        "\"sky-latlong.exr\""),
+               StartsWith("scene.pbrt:2: LightSource \"infinite\": its transform tilts"));
+    CHECK_THAT(error_of("WorldBegin\nLightSource \"infinite\" \"string filename\" "
+                        "\"sky-square.exr\""),
+               StartsWith("scene.pbrt:2: LightSource \"infinite\": \"sky-square.exr\" is square: "
+                          "pbrt-v4's equal-area octahedral environment"));
+    const Imported constant = import_ok("WorldBegin\nLightSource \"infinite\" \"rgb L\" [1 2 3]");
+    CHECK(constant.scene["lights"][0]["radiance"] == json({1.0, 2.0, 3.0}));
 }

@@ -29,6 +29,7 @@
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
 #include "common/config/suggest.h"
+#include "common/image/image_io.h"
 #include "common/optics/lens_text.h"
 #include "render/scene/text_fields.h"
 #include "render/volume/blackbody.h"
@@ -1233,22 +1234,60 @@ private:
             m = {{"type", "mirror"}, {"tint", reflectance(params, "Kr", 0.9, what)}};
             if (!m["tint"].is_number() && !m["tint"].is_array())
                 fail(l, "material \"mirror\": a Kr texture is not supported");
+        } else if (type == "plastic" || type == "substrate") {
+            // pbrt-v3's diffuse base under a glossy dielectric: the principled layer (ior 1.5)
+            const bool plastic = type == "plastic";
+            m = {{"type", "principled"},
+                 {"metallic", 0},
+                 {"base_color", reflectance(params, "Kd", plastic ? 0.25 : 0.5, what)},
+                 {"roughness", roughness(params, what, 0.1, true)},
+                 {"ior", 1.5}};
+            if (Param* p = find(params, "Ks"))
+                note(p->where, type + ":Ks",
+                     fmt::format("{}: Ks is not applied (the layer reflects by its Fresnel, ior "
+                                 "1.5)",
+                                 what));
+        } else if (type == "coatedconductor") {
+            note(l, "coatedconductor",
+                 "material \"coatedconductor\": rendered as its conductor (the coat is not "
+                 "modelled)");
+            m = {{"type", "conductor"}};
+            std::vector<Param> conductor;
+            for (Param& p : params)
+                if (p.name.rfind("conductor.", 0) == 0 || p.name == "reflectance") {
+                    p.used = true;
+                    Param c = p;
+                    c.used = false;
+                    if (c.name != "reflectance") c.name = c.name.substr(10);
+                    conductor.push_back(std::move(c));
+                }
+            if (find(conductor, "reflectance")) {
+                find(conductor, "reflectance")->used = false;
+                m["color"] = reflectance(conductor, "reflectance", 1.0, what);
+                if (!m["color"].is_number() && !m["color"].is_array())
+                    fail(l, fmt::format("{}: a reflectance texture is not supported for "
+                                        "conductors",
+                                        what));
+            } else {
+                const auto [eta_c, k_c] = metal_index(conductor, what);
+                m["eta"] = vec_json(eta_c);
+                m["k"] = vec_json(k_c);
+            }
+            m["roughness"] = roughness(conductor, what, 0.0, false);
+            unused(conductor, what);
+            for (const char* key :
+                 {"interface.roughness", "interface.uroughness", "interface.vroughness",
+                  "interface.eta", "thickness", "albedo", "g", "maxdepth", "nsamples"})
+                if (Param* p = find(params, key))
+                    note(p->where, std::string("coatedconductor:") + key,
+                         fmt::format("{}: {} is not modelled", what, key));
         } else if (type == "interface") {
             return nullptr;
         } else {
-            static const std::set<std::string> kKnown = {"coatedconductor",
-                                                         "diffusetransmission",
-                                                         "hair",
-                                                         "measured",
-                                                         "mix",
-                                                         "subsurface",
-                                                         "plastic",
-                                                         "substrate",
-                                                         "uber",
-                                                         "translucent",
-                                                         "disney",
-                                                         "fourier",
-                                                         "kdsubsurface"};
+            // pbrt-v4's other materials and pbrt-v3's
+            static const std::set<std::string> kKnown = {
+                "diffusetransmission", "hair",   "measured", "mix",         "subsurface", "uber",
+                "translucent",         "disney", "fourier",  "kdsubsurface"};
             if (!kKnown.count(type))
                 fail(l, fmt::format("unknown material type \"{}\"", config::printable(type)));
             note(l, "material:" + type,
@@ -1452,24 +1491,61 @@ private:
         lights_.push_back(std::move(light));
     }
 
+    // An infinite light: a constant radiance, or a lat-long image (pbrt-v3's maps) as the
+    // native environment map turned about +y. pbrt-v4's square, equal-area octahedral maps are
+    // refused: the native map is lat-long, and resampling one into the other is left to tools.
     json infinite(const Location& l, std::vector<Param>& params, const std::string& what,
                   const glm::dmat4& m) {
-        if (const std::optional<std::string> file = one_string(params, "filename")) {
-            // pbrt-v4 maps are equal-area octahedral squares; the native map is lat-long
-            fail(find(params, "filename")->where,
-                 fmt::format("{}: the environment image \"{}\" is not converted: pbrt-v4's "
-                             "infinite lights use equal-area octahedral images and lensbake's "
-                             "environment a lat-long one; convert it and set the native "
-                             "environment's map, or give \"rgb L\"",
-                             what, config::printable(*file)));
-        }
-        (void)m;
+        if (has_environment_) fail(l, fmt::format("{}: a second infinite light", what));
+        has_environment_ = true;
         if (Param* p = find(params, "illuminance"))
             note(p->where, "infinite:illuminance",
                  fmt::format("{}: illuminance is not applied", what));
-        if (has_environment_) fail(l, fmt::format("{}: a second infinite light", what));
-        has_environment_ = true;
-        return {{"type", "environment"}, {"radiance", color_json(emission(params, "L", what, l))}};
+        if (Param* p = find(params, "portal"))
+            note(p->where, "infinite:portal", fmt::format("{}: portal is not used", what));
+        const glm::dvec3 radiance = emission(params, "L", what, l);
+        const std::optional<std::string> file = one_string(params, "filename");
+        if (!file) return {{"type", "environment"}, {"radiance", color_json(radiance)}};
+
+        const Location at = find(params, "filename")->where;
+        const std::string native =
+            existing_file(at, *file, "environment map", config::kMaxTextureFileBytes);
+        auto image = image::read_image(resolve(*file).string());
+        if (!image) fail(at, fmt::format("{}: {}", what, image.error()));
+        if (image->width == image->height)
+            fail(at, fmt::format("{}: \"{}\" is square: pbrt-v4's equal-area octahedral "
+                                 "environment, which lensbake does not convert (its environment "
+                                 "map is lat-long, 2:1); convert it to a lat-long image, or give "
+                                 "\"rgb L\"",
+                                 what, config::printable(*file)));
+        if (image->width != 2 * image->height)
+            fail(at, fmt::format("{}: \"{}\" is {} x {}: neither square (pbrt-v4's "
+                                 "octahedral map) nor 2:1 (a lat-long map)",
+                                 what, config::printable(*file), image->width, image->height));
+        note(at, "infinite:latlong",
+             fmt::format("{}: the 2:1 image is read as pbrt-v3's lat-long map", what));
+        // pbrt-v3 looks the map up at (phi / 2 pi, theta / pi) of the light-space direction w, +z
+        // its zenith; the native map at d = (-w.y, w.z, w.x), +y its zenith. What must remain
+        // of the light's transform (times the mirror) is a turn about +y: native rotate_deg.
+        glm::dmat3 light(m);
+        for (int c = 0; c < 3; ++c) light[c] = glm::normalize(light[c]);
+        const glm::dmat3 w_from_d(glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1), glm::dvec3(1, 0, 0));
+        const glm::dmat3 turn = light * w_from_d;
+        const double angle = std::atan2(turn[2][0], turn[0][0]);
+        const glm::dmat3 expected(glm::rotate(glm::dmat4(1.0), angle, glm::dvec3(0, 1, 0)));
+        for (int c = 0; c < 3; ++c)
+            if (!(glm::length(turn[c] - expected[c]) <= 1e-6))
+                fail(l, fmt::format("{}: its transform tilts the map's zenith away from the "
+                                    "scene's vertical (a lat-long map in the native scene turns "
+                                    "about +y only)",
+                                    what));
+        json j = {{"type", "environment"}, {"map", native}, {"rotate_deg", glm::degrees(angle)}};
+        if (radiance.x != radiance.y || radiance.y != radiance.z)
+            note(l, "infinite:tint",
+                 fmt::format("{}: L's colour is not applied to the map (its mean is)", what));
+        const double scale = (radiance.x + radiance.y + radiance.z) / 3.0;
+        if (scale != 1.0) j["scale"] = scale;
+        return j;
     }
 
     void area_light(const Location& l) {
@@ -1496,7 +1572,12 @@ private:
                                   std::string_view shape) {
         const AreaLight& a = *state_.area_light;
         json m = {{"type", "emissive"}, {"radiance", color_json(a.radiance)}};
-        if (const auto it = materials_.find(base);
+        std::string native = base;
+        if (base.rfind("named:", 0) == 0) {
+            const auto named = named_materials_.find(base.substr(6));
+            if (named != named_materials_.end()) native = named->second.first;
+        }
+        if (const auto it = materials_.find(native);
             it != materials_.end() && (*it)["type"] == "diffuse" && !(*it)["albedo"].is_object())
             m["albedo"] = (*it)["albedo"];
         if (one_sided && !a.two_sided)
@@ -1580,6 +1661,14 @@ private:
         }
         if (state_.reverse_orientation && !s.file.empty())
             note(l, "reverse:ply", "ReverseOrientation on a plymesh is not applied");
+        if (state_.area_light && !state_.area_light->two_sided && !current_object_ && is_mesh &&
+            s.file.empty()) {
+            // one parallelogram glowing on one side: the native quad light, exactly
+            if (std::optional<json> quad = quad_light(l, mesh)) {
+                lights_.push_back(std::move(*quad));
+                return;
+            }
+        }
         if (is_mesh && s.file.empty()) {
             s.mesh = fmt::format("mesh{}", meshes_.size());
             json j = {{"positions", mesh.positions}, {"indices", mesh.indices}};
@@ -1598,6 +1687,57 @@ private:
         }
         if (state_.area_light) s.material = emissive_material(l, s.material, is_mesh, type);
         place(s, glm::dmat4(1.0));
+    }
+
+    // A mesh of two triangles that make one parallelogram, lit by a one-sided area light, as a
+    // native quad light emitting toward pbrt's surface normal (the winding's, turned toward N
+    // where the mesh has normals); nothing when the mesh is anything else.
+    std::optional<json> quad_light(const Location& l, const MeshData& mesh) {
+        if (mesh.positions.size() != 12 || mesh.indices.size() != 6) return std::nullopt;
+        const auto p = [&](std::int64_t i) {
+            return glm::dvec3(mesh.positions[3 * i], mesh.positions[3 * i + 1],
+                              mesh.positions[3 * i + 2]);
+        };
+        const std::int64_t* t0 = mesh.indices.data();
+        const std::int64_t* t1 = t0 + 3;
+        // the diagonal: the two vertices both triangles share
+        std::vector<std::int64_t> shared;
+        for (int i = 0; i < 3; ++i)
+            if (std::find(t1, t1 + 3, t0[i]) != t1 + 3) shared.push_back(t0[i]);
+        if (shared.size() != 2) return std::nullopt;
+        std::int64_t c = -1, d = -1;
+        for (int i = 0; i < 3; ++i) {
+            if (std::find(shared.begin(), shared.end(), t0[i]) == shared.end()) c = t0[i];
+            if (std::find(shared.begin(), shared.end(), t1[i]) == shared.end()) d = t1[i];
+        }
+        if (c < 0 || d < 0 || c == d) return std::nullopt;
+        const glm::dvec3 a = p(shared[0]), b = p(shared[1]), pc = p(c), pd = p(d);
+        const double size = glm::length(a - pc) + glm::length(b - pc);
+        if (!(glm::length(pc + pd - a - b) <= 1e-9 * size)) return std::nullopt;
+        const auto normal = [&](const std::int64_t* t) {
+            return glm::cross(p(t[1]) - p(t[0]), p(t[2]) - p(t[0]));
+        };
+        glm::dvec3 n = normal(t0);
+        if (!(glm::dot(n, normal(t1)) > 0.0)) return std::nullopt;  // wound both ways
+        if (!mesh.normals.empty()) {
+            const glm::dvec3 shading(mesh.normals[3 * t0[0]], mesh.normals[3 * t0[0] + 1],
+                                     mesh.normals[3 * t0[0] + 2]);
+            if (glm::dot(n, shading) < 0.0) n = -n;
+        }
+        const glm::dmat4 m = native_from_object(state_.ctm);
+        const glm::dvec3 corner = point(m, pc);
+        glm::dvec3 edge_u = vector(m, a - pc), edge_v = vector(m, b - pc);
+        const glm::dvec3 n_native = glm::transpose(glm::inverse(glm::dmat3(m))) * n;
+        if (glm::dot(glm::cross(edge_u, edge_v), n_native) < 0.0) std::swap(edge_u, edge_v);
+        check_point(l, corner, "the area light's corner");
+        for (const glm::dvec3& e : {edge_u, edge_v})
+            if (!(glm::length(e) >= config::kMinLength_m && glm::length(e) <= config::kMaxLength_m))
+                fail(l, "the area light's quad has an edge outside [1e-6, 1e6] m");
+        return json{{"type", "quad"},
+                    {"corner", vec_json(corner)},
+                    {"edge_u", vec_json(edge_u)},
+                    {"edge_v", vec_json(edge_v)},
+                    {"radiance", color_json(state_.area_light->radiance)}};
     }
 
     // A shape into the native "shapes": world = instance_to_world * its own transform.
