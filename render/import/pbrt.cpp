@@ -41,8 +41,10 @@ namespace {
 using json = nlohmann::json;
 namespace fs = std::filesystem;
 
-constexpr int kMaxIncludeDepth = 32;   // nested Include / Import files
-constexpr int kMaxResolution = 16384;  // the native film's bound
+constexpr int kMaxIncludeDepth = 32;          // nested Include / Import files
+constexpr std::size_t kMaxNesting = 1 << 16;  // AttributeBegin inside AttributeBegin ...
+constexpr std::size_t kMaxShapes = 1 << 22;   // native shapes (instances multiply them)
+constexpr int kMaxResolution = 16384;         // the native film's bound
 constexpr double kMaxSamples = 1e6;
 constexpr int kMaxDepth = 64;      // the native render.max_depth bound
 constexpr int kDiskSegments = 64;  // a disk or cylinder is tessellated into this many sectors
@@ -655,6 +657,15 @@ private:
 
     // --- paths ------------------------------------------------------------------------------
 
+    // A name that goes into the native scene's JSON, whose strings are UTF-8.
+    void require_utf8(const Location& l, const std::string& name) const {
+        try {
+            (void)json(name).dump();
+        } catch (const json::exception&) {
+            fail(l, fmt::format("the file name \"{}\" is not UTF-8", config::printable(name)));
+        }
+    }
+
     // A file named by the scene: found beside the main file (pbrt's search directory).
     fs::path resolve(const std::string& name) const {
         const fs::path p(name);
@@ -670,6 +681,7 @@ private:
     // A referenced file that must exist (a regular file); the native path.
     std::string existing_file(const Location& l, const std::string& name, std::string_view what,
                               std::uint64_t max_bytes) {
+        require_utf8(l, name);
         const fs::path p = resolve(name);
         if (auto ok = config::check_input_file(p.string(), max_bytes, what); !ok)
             fail(l, ok.error());
@@ -769,6 +781,8 @@ private:
         } else if (d == "AttributeBegin" || d == "TransformBegin") {
             if (d == "TransformBegin")
                 note(l, "TransformBegin", "TransformBegin/End (pbrt-v3) read as a transform scope");
+            if (stack_.size() >= kMaxNesting)
+                fail(l, fmt::format("{}: more than {} nested scopes", d, kMaxNesting));
             stack_.push_back({state_, d == "TransformBegin", l, end_time_only_});
         } else if (d == "AttributeEnd" || d == "TransformEnd") {
             if (stack_.empty()) fail(l, fmt::format("{} without a matching begin", d));
@@ -1049,8 +1063,9 @@ private:
         const std::string key = m.dump();
         if (auto it = material_of_content_.find(key); it != material_of_content_.end())
             return it->second;
-        std::string name =
-            fmt::format("{}:{}", fs::path(sources_[l.source].name).filename().string(), l.line);
+        std::string name = fmt::format(
+            "{}:{}", config::printable(fs::path(sources_[l.source].name).filename().string()),
+            l.line);
         while (materials_.contains(name)) name += "'";
         materials_[name] = m;
         material_of_content_[key] = name;
@@ -1742,6 +1757,9 @@ private:
 
     // A shape into the native "shapes": world = instance_to_world * its own transform.
     void place(const InstanceShape& s, const glm::dmat4& world_from_instance) {
+        if (shapes_.size() >= kMaxShapes)
+            fail(s.where,
+                 fmt::format("more than {} shapes (instances count once each)", kMaxShapes));
         const glm::dmat4 m = native_from_object(world_from_instance * s.object_to_instance);
         if (s.mesh.empty() && s.file.empty()) {
             // a sphere stays a sphere under a similarity (rotation, mirror, uniform scale)
@@ -1970,8 +1988,8 @@ private:
 
         const glm::dmat4 w = mirror_ * world_from_camera_;
         const glm::dvec3 eye = point(w, glm::dvec3(0.0));
-        const glm::dvec3 forward = glm::normalize(vector(w, glm::dvec3(0.0, 0.0, 1.0)));
-        const glm::dvec3 up = glm::normalize(vector(w, glm::dvec3(0.0, 1.0, 0.0)));
+        const glm::dvec3 forward = unit_direction(l, vector(w, glm::dvec3(0.0, 0.0, 1.0)), what);
+        const glm::dvec3 up = unit_direction(l, vector(w, glm::dvec3(0.0, 1.0, 0.0)), what);
         const glm::dmat3 frame(glm::normalize(vector(w, glm::dvec3(1.0, 0.0, 0.0))), up, forward);
         if (std::abs(glm::dot(frame[0], frame[1])) > 1e-6 ||
             std::abs(glm::dot(frame[0], frame[2])) > 1e-6 ||
