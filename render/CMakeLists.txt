@@ -10,6 +10,9 @@
 # The core library lensbake_render is every folder but bench/; the tests link it
 # (tests/render_*_test.cpp), and only the benchmark's test links lensbake_render_bench.
 find_package(embree 3 REQUIRED)
+# glTF 2.0 (render/import/gltf.cpp): Debian's libtinygltf-dev, a compiled library (its images
+# decoded by stb_image); its header is included without TINYGLTF_IMPLEMENTATION.
+find_package(TinyGLTF REQUIRED)
 # OpenVDB for volumes (Debian's libopenvdb-dev). Its FindOpenVDB module also pulls in Boost and
 # an Imath config that warns on Debian; the library and its headers are all the renderer needs.
 # GLOBAL: tests/CMakeLists.txt links it into the volume test, which writes its own grids.
@@ -29,7 +32,7 @@ file(GLOB LENSBAKE_RENDER_SOURCES CONFIGURE_DEPENDS
 list(REMOVE_ITEM LENSBAKE_RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/volume/grid_openvdb.cpp)
 add_library(lensbake_render STATIC ${LENSBAKE_RENDER_SOURCES})
 target_link_libraries(lensbake_render PUBLIC lensbake_common embree
-                      PRIVATE ${CMAKE_DL_LIBS})  # the OpenVDB module
+                      PRIVATE ${CMAKE_DL_LIBS} TinyGLTF::TinyGLTF)  # dl: the OpenVDB module
 
 # `render bench` (render/bench/): outside the core library, linked by the executable and its test.
 file(GLOB LENSBAKE_RENDER_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

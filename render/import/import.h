@@ -20,6 +20,9 @@ struct ImportOptions {
     std::string paths_relative_to;
     // Every unsupported directive, parameter or extension becomes an error instead of a note.
     bool strict = false;
+    // glTF: a lens file (`render --lens`): the camera becomes a realistic one with this lens,
+    // its sensor sized so that the glTF camera's field of view frames the focus plane.
+    std::string lens;
 };
 
 struct Imported {

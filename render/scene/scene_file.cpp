@@ -1,9 +1,11 @@
 #include "render/scene/scene_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -11,6 +13,7 @@
 
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
+#include "render/import/gltf.h"
 #include "render/texture/environment_map.h"
 #include "render/texture/image_texture.h"
 #include "render/texture/texture_cache.h"
@@ -42,6 +45,9 @@ struct Reader {
     std::string dir;                          // the scene file's folder
     std::map<std::string, int> mesh_of_file;  // resolved path -> Scene::meshes index
     TextureCache texture_cache;               // each (file, decoding) read once
+    GltfFiles gltf_files;                     // each glTF file parsed once
+    // (glTF file's key, mesh, primitive) -> Scene::meshes index
+    std::map<std::tuple<std::string, int, int>, int> mesh_of_gltf_primitive;
     std::string error;
 
     // The Scene::textures index of an image file (read on its first use).
@@ -50,6 +56,30 @@ struct Reader {
         auto loaded = texture_cache.load(path, decoding);
         if (!loaded) {
             f.fail(key, loaded.error());
+            return -1;
+        }
+        for (std::size_t i = 0; i < scene.textures.size(); ++i)
+            if (scene.textures[i] == *loaded) return static_cast<int>(i);
+        scene.textures.push_back(*loaded);
+        return static_cast<int>(scene.textures.size()) - 1;
+    }
+
+    // The texture of {"texture": FILE, ...}: the image file, or with "gltf_image": I the glTF
+    // file's images[I] (render/import/gltf.h).
+    int texture_file(JsonFields& t, const std::string& file, TextureDecoding decoding) {
+        if (!t.has("gltf_image")) return texture_index(t, "texture", file, decoding);
+        const int image = t.integer("gltf_image", 0, 0, std::numeric_limits<int>::max());
+        if (!t.ok()) return -1;
+        auto gltf = gltf_files.load(file);
+        if (!gltf) {
+            t.fail("texture", gltf.error());
+            return -1;
+        }
+        auto loaded = texture_cache.load_embedded(GltfFiles::key(file), image, decoding, [&] {
+            return load_gltf_image(**gltf, image, decoding);
+        });
+        if (!loaded) {
+            t.fail("gltf_image", loaded.error());
             return -1;
         }
         for (std::size_t i = 0; i < scene.textures.size(); ++i)
@@ -78,7 +108,7 @@ struct Reader {
             ref.scale = glm::dvec3(t.fraction("scale", 1.0));
             ref.channel = t.integer("channel", 0, 0, 2);
         }
-        if (t.ok()) ref.map = texture_index(t, "texture", file, decoding);
+        if (t.ok()) ref.map = texture_file(t, file, decoding);
         if (!set_error(t.finish())) ref.map = -1;
         return ref;
     }
@@ -113,7 +143,7 @@ struct Reader {
         if (is_object(f, "normal_map")) {
             JsonFields t = f.object("normal_map");
             const std::string file = t.required_file("texture", dir);
-            if (t.ok()) m.normal_map = texture_index(t, "texture", file, TextureDecoding::linear);
+            if (t.ok()) m.normal_map = texture_file(t, file, TextureDecoding::linear);
             set_error(t.finish());
             return;
         }
@@ -249,9 +279,53 @@ struct Reader {
             f.fail("edge_v", "edge_u and edge_v must not be zero or parallel");
     }
 
+    // "matrix": 16 numbers, row by row, an affine map (its last row 0 0 0 1) that is not
+    // singular; as glm keeps columns, m[c][r] is element (r, c).
+    glm::dmat4 matrix(JsonFields& f) {
+        for (const char* key : {"translate", "rotate_deg", "scale"})
+            if (f.has(key)) {
+                f.fail(key, "not together with \"matrix\" (the matrix is the whole transform)");
+                return glm::dmat4(1.0);
+            }
+        const json& v = *f.get("matrix");
+        const bool numbers =
+            v.is_array() && v.size() == 16 && std::all_of(v.begin(), v.end(), [](const json& x) {
+                return x.is_number() && std::isfinite(x.get<double>()) &&
+                       std::abs(x.get<double>()) <= kMaxCoordinate_m;
+            });
+        if (!numbers) {
+            f.fail("matrix",
+                   fmt::format("expected 16 finite numbers (a 4 x 4 matrix, row by row), "
+                               "each of magnitude at most {}, got {}",
+                               config::number_text(kMaxCoordinate_m), config::describe_json(v)));
+            return glm::dmat4(1.0);
+        }
+        glm::dmat4 m(1.0);
+        for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c)
+                m[c][r] = v[static_cast<std::size_t>(4 * r + c)].get<double>();
+        if (m[0][3] != 0.0 || m[1][3] != 0.0 || m[2][3] != 0.0 || m[3][3] != 1.0) {
+            f.fail("matrix", "its last row must be 0 0 0 1 (an affine transform: no projection)");
+            return glm::dmat4(1.0);
+        }
+        const glm::dmat3 linear(m);
+        const double columns =
+            glm::length(linear[0]) * glm::length(linear[1]) * glm::length(linear[2]);
+        if (!(std::abs(glm::determinant(linear)) > 1e-9 * columns && columns > 0.0)) {
+            f.fail("matrix", "it is singular (it flattens space: a zero scale or parallel axes)");
+            return glm::dmat4(1.0);
+        }
+        return m;
+    }
+
     glm::dmat4 transform(JsonFields& parent) {
         JsonFields f = parent.object("transform");
         if (!f.valid()) return glm::dmat4(1.0);
+        if (f.has("matrix")) {
+            const glm::dmat4 m = matrix(f);
+            set_error(f.finish());
+            return m;
+        }
         const glm::dvec3 translate =
             f.vec3_within("translate", glm::dvec3(0.0), kMaxCoordinate_m, "m");
         const glm::dvec3 rotate_deg = f.vec3("rotate_deg", glm::dvec3(0.0));
@@ -306,6 +380,7 @@ struct Reader {
     int mesh(JsonFields& f) {
         const std::string path = f.required_file("file", dir);
         if (!f.ok()) return 0;
+        if (f.has("gltf_mesh") || f.has("gltf_primitive")) return gltf_primitive(f, path);
         if (auto it = mesh_of_file.find(path); it != mesh_of_file.end()) return it->second;
         auto loaded = load_obj(path);
         if (!loaded) {
@@ -315,6 +390,32 @@ struct Reader {
         const int index = static_cast<int>(scene.meshes.size());
         scene.meshes.push_back(std::move(*loaded));
         mesh_of_file.emplace(path, index);
+        return index;
+    }
+
+    // {"file": FILE, "gltf_mesh": M, "gltf_primitive": P}: a glTF file's
+    // meshes[M].primitives[P], loaded once however many shapes name it.
+    int gltf_primitive(JsonFields& f, const std::string& path) {
+        const int max = std::numeric_limits<int>::max();
+        const int mesh_index = f.integer("gltf_mesh", 0, 0, max);
+        const int primitive = f.integer("gltf_primitive", 0, 0, max);
+        if (!f.ok()) return 0;
+        auto gltf = gltf_files.load(path);
+        if (!gltf) {
+            f.fail("file", gltf.error());
+            return 0;
+        }
+        const auto key = std::make_tuple(GltfFiles::key(path), mesh_index, primitive);
+        if (auto it = mesh_of_gltf_primitive.find(key); it != mesh_of_gltf_primitive.end())
+            return it->second;
+        auto loaded = load_gltf_primitive(**gltf, mesh_index, primitive);
+        if (!loaded) {
+            f.fail(f.has("gltf_mesh") ? "gltf_mesh" : "gltf_primitive", loaded.error());
+            return 0;
+        }
+        const int index = static_cast<int>(scene.meshes.size());
+        scene.meshes.push_back(std::move(*loaded));
+        mesh_of_gltf_primitive.emplace(key, index);
         return index;
     }
 

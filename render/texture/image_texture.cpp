@@ -36,20 +36,7 @@ tl::expected<ImageTexture, std::string> load_png_texture(const std::string& path
                                                          TextureDecoding decoding) {
     auto png = image::read_png(path);
     if (!png) return tl::unexpected(png.error());
-    const std::vector<float> decode = decode_table(decoding);
-    ImageTexture t;
-    t.path = path;
-    t.width = png->width;
-    t.height = png->height;
-    t.channels = png->channels <= 2 ? 1 : 3;  // alpha dropped
-    const std::size_t pixels = image::pixel_count(t.width, t.height);
-    const std::size_t in_channels = static_cast<std::size_t>(png->channels);
-    const std::size_t out_channels = static_cast<std::size_t>(t.channels);
-    t.texels.resize(pixels * out_channels);
-    for (std::size_t i = 0; i < pixels; ++i)
-        for (std::size_t c = 0; c < out_channels; ++c)
-            t.texels[i * out_channels + c] = decode[png->samples[i * in_channels + c]];
-    return t;
+    return make_coded_texture(png->width, png->height, png->channels, png->samples, decoding, path);
 }
 
 // The bilinear footprint of uv: the four texels' offsets into `texels` and the weights.
@@ -98,6 +85,30 @@ float blend(const std::vector<float>& texels, const Footprint& f, std::size_t c)
 }
 
 }  // namespace
+
+tl::expected<ImageTexture, std::string> make_coded_texture(
+    int width, int height, int channels, const std::vector<std::uint16_t>& samples,
+    TextureDecoding decoding, const std::string& path) {
+    if (width < 1 || height < 1 || channels < 1 || channels > 4 ||
+        static_cast<std::int64_t>(width) * height > kMaxTextureTexels ||
+        samples.size() != image::pixel_count(width, height) * static_cast<std::size_t>(channels))
+        return tl::unexpected(fmt::format("{}: not a valid image ({} x {}, {} channels)", path,
+                                          width, height, channels));
+    const std::vector<float> decode = decode_table(decoding);
+    ImageTexture t;
+    t.path = path;
+    t.width = width;
+    t.height = height;
+    t.channels = channels <= 2 ? 1 : 3;  // alpha dropped
+    const std::size_t pixels = image::pixel_count(t.width, t.height);
+    const std::size_t in_channels = static_cast<std::size_t>(channels);
+    const std::size_t out_channels = static_cast<std::size_t>(t.channels);
+    t.texels.resize(pixels * out_channels);
+    for (std::size_t i = 0; i < pixels; ++i)
+        for (std::size_t c = 0; c < out_channels; ++c)
+            t.texels[i * out_channels + c] = decode[samples[i * in_channels + c]];
+    return t;
+}
 
 tl::expected<ImageTexture, std::string> make_image_texture(const image::Image& image,
                                                            const std::string& path) {

@@ -75,6 +75,13 @@ struct ImageTexture {
 tl::expected<ImageTexture, std::string> load_image_texture(const std::string& path,
                                                            TextureDecoding decoding);
 
+// A texture of stored samples: `channels` (1 grey, 2 grey + alpha, 3 RGB, 4 RGBA) interleaved,
+// row-major, y down, 16 bits (an 8-bit code c as c * 257), decoded as `decoding`; alpha is
+// dropped, as for a PNG file. `path` names it in messages. Errors: a size that does not match.
+tl::expected<ImageTexture, std::string> make_coded_texture(
+    int width, int height, int channels, const std::vector<std::uint16_t>& samples,
+    TextureDecoding decoding, const std::string& path);
+
 // A texture of a linear RGB image in memory (3 channels); `path` names it in messages. Errors:
 // an invalid image, a value that is not finite.
 tl::expected<ImageTexture, std::string> make_image_texture(const image::Image& image,

@@ -29,9 +29,15 @@ bool always_linear(const std::string& path) {
 tl::expected<std::shared_ptr<const ImageTexture>, std::string> TextureCache::load(
     const std::string& path, TextureDecoding decoding) {
     if (always_linear(path)) decoding = TextureDecoding::linear;
-    const auto key = std::make_pair(key_path(path), decoding);
+    return load_embedded(path, -1, decoding, [&] { return load_image_texture(path, decoding); });
+}
+
+tl::expected<std::shared_ptr<const ImageTexture>, std::string> TextureCache::load_embedded(
+    const std::string& path, int image, TextureDecoding decoding,
+    const std::function<tl::expected<ImageTexture, std::string>()>& read) {
+    const auto key = std::make_tuple(key_path(path), image, decoding);
     if (const auto it = textures_.find(key); it != textures_.end()) return it->second;
-    auto texture = load_image_texture(path, decoding);
+    auto texture = read();
     if (!texture) return tl::unexpected(texture.error());
     auto shared = std::make_shared<const ImageTexture>(std::move(*texture));
     textures_.emplace(key, shared);

@@ -5,15 +5,16 @@
 //
 // Keys: the path made absolute and canonical where it exists (std::filesystem::
 // weakly_canonical: "a/../t.png", "./t.png" and a symbolic link to t.png are one file), and
-// the decoding. EXR and PFM files are linear whatever the decoding asks, so both decodings of
-// one share a texture; a PNG read as srgb and as linear is two. A failed load is not
-// remembered: asking again reads the file again.
+// the decoding (and, for an image inside a file, its index). EXR and PFM files are linear whatever
+// the decoding asks, so both decodings of one share a texture; a PNG read as srgb and as linear is
+// two. A failed load is not remembered: asking again reads the file again.
 
 #include <cstddef>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
-#include <utility>
+#include <tuple>
 
 #include <tl/expected.hpp>
 
@@ -28,11 +29,18 @@ public:
     tl::expected<std::shared_ptr<const ImageTexture>, std::string> load(const std::string& path,
                                                                         TextureDecoding decoding);
 
+    // An image inside another file (a glTF file's images[image]), decoded by `read` on the first
+    // request; keyed by (path, image, decoding).
+    tl::expected<std::shared_ptr<const ImageTexture>, std::string> load_embedded(
+        const std::string& path, int image, TextureDecoding decoding,
+        const std::function<tl::expected<ImageTexture, std::string>()>& read);
+
     // Textures held.
     std::size_t size() const { return textures_.size(); }
 
 private:
-    std::map<std::pair<std::string, TextureDecoding>, std::shared_ptr<const ImageTexture>>
+    // (path, image inside it or -1 for the whole file, decoding)
+    std::map<std::tuple<std::string, int, TextureDecoding>, std::shared_ptr<const ImageTexture>>
         textures_;
 };
 
