@@ -15,8 +15,15 @@ add_executable(scene_file_fuzz scene_file_fuzz.cpp)
 target_link_libraries(scene_file_fuzz PRIVATE lensbake_render)
 target_link_options(scene_file_fuzz PRIVATE -fsanitize=fuzzer)
 
+# gltf_import_fuzz: glTF 2.0 files (.gltf JSON and .glb) through render::parse_gltf() and the
+# importer, every primitive and image it names loaded
+add_executable(gltf_import_fuzz gltf_import_fuzz.cpp)
+target_link_libraries(gltf_import_fuzz PRIVATE lensbake_render)
+target_link_options(gltf_import_fuzz PRIVATE -fsanitize=fuzzer)
+
 # where the long runs keep the inputs they find (fuzz/README.md); libFuzzer wants them to exist
-file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/corpus-lens ${CMAKE_BINARY_DIR}/corpus-scene
+     ${CMAKE_BINARY_DIR}/corpus-gltf)
 
 # The scene fuzzer's seeds, scenes/*.json and its past findings (tests/data/fuzz-crashes/), as a
 # list for -seed_inputs=@build-fuzz/seeds-scene.txt (comma-separated, no newline): the scenes

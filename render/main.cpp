@@ -27,6 +27,7 @@
 #include "render/camera/scene_camera.h"
 #include "render/frame/progress.h"
 #include "render/frame/renderer.h"
+#include "render/import/import.h"
 #include "render/scene/scene_file.h"
 
 namespace {
@@ -120,6 +121,25 @@ std::string override_arguments(const camera::CameraOverrides& c, const camera::F
     return args;
 }
 
+// The scene of SCENE: a native .json file, or a glTF 2.0 file imported into one (docs/import.md,
+// "glTF 2.0"; `lens`, --lens as given, becomes the imported camera's lens), its notes first.
+tl::expected<render::Scene, std::string> load_scene_file(const std::string& path,
+                                                         const std::string& lens) {
+    const std::string ext = lowercase_extension(path);
+    if (ext != ".gltf" && ext != ".glb") return render::load_scene(path);
+    render::ImportOptions options;
+    if (!lens.empty()) {  // --lens is relative to the current folder, the import's to the file's
+        const std::string found = config::resolve_data_path(lens, ".");
+        options.lens = found.empty() ? lens : std::filesystem::absolute(found).string();
+    }
+    auto imported = render::import_gltf(path, options);
+    if (!imported) return tl::unexpected(imported.error());
+    auto scene = render::parse_scene(imported->scene.dump(), path);
+    if (!scene) return tl::unexpected(scene.error());
+    scene->notes.insert(scene->notes.begin(), imported->notes.begin(), imported->notes.end());
+    return scene;
+}
+
 }  // namespace
 
 int run(int argc, char** argv) {
@@ -133,7 +153,10 @@ int run(int argc, char** argv) {
     std::optional<int> threads;
     camera::CameraOverrides camera_overrides;
     camera::FilmOverrides film_overrides;
-    app.add_option("scene", scene_path, "scene file (JSON, docs/scene-format.md)")->required();
+    app.add_option("scene", scene_path,
+                   "scene file (JSON, docs/scene-format.md; or glTF 2.0 .gltf / .glb, "
+                   "docs/import.md)")
+        ->required();
     app.add_option("-o,--out", out_path,
                    "output image: .exr, .pfm or .png (default out/<scene>.png)");
     camera::add_film_options(app, film_overrides, camera::kOptionsFilm | camera::kOptionExposure);
@@ -201,7 +224,7 @@ int run(int argc, char** argv) {
         return 1;
     };
 
-    auto loaded = render::load_scene(scene_path);
+    auto loaded = load_scene_file(scene_path, camera_overrides.lens);
     if (!loaded) return fail(loaded.error());
     render::Scene& scene = *loaded;
     for (const std::string& note : scene.notes) fmt::print(stderr, "render: note: {}\n", note);

@@ -685,3 +685,23 @@ TEST_CASE("glTF: unsupported extensions are noted once; strict makes notes error
         Contains("notes.gltf: /extensionsUsed/0: KHR_materials_clearcoat is not supported") &&
             Contains("(strict import)"));
 }
+
+TEST_CASE("glTF: render SCENE.glb imports and renders it, the notes on stderr", "[render][gltf]") {
+    GltfBuilder b = textured_scene();
+    b.doc["extensionsUsed"].push_back("KHR_texture_transform");
+    const std::string glb = temp_path("cli.glb");
+    write_file(glb, b.glb_bytes());
+    const std::string out = temp_path("cli.png");
+    const auto r = testing::run_command(
+        fmt::format("{}/render {} --width 16 --height 16 --spp 1 --threads 1 --out {}",
+                    LENSBAKE_BIN_DIR, glb, out));
+    INFO(r.output);
+    CHECK(r.exit_code == 0);
+    CHECK_THAT(r.output, Contains("render: note: ") &&
+                             Contains("cli.glb: /extensionsUsed/1: KHR_texture_transform"));
+    CHECK(fs::exists(out));
+    const auto bad = testing::run_command(
+        fmt::format("{}/render {} --out {}", LENSBAKE_BIN_DIR, temp_path("no-such.gltf"), out));
+    CHECK(bad.exit_code == 1);
+    CHECK_THAT(bad.output, Contains("no-such.gltf"));
+}

@@ -973,6 +973,11 @@ private:
                  "dropped");
             return -1;
         }
+        if (static_cast<std::size_t>(t.source) >= m.images.size()) {
+            fail(tp + "/source", fmt::format("image {} does not exist (the file has {})", t.source,
+                                             m.images.size()));
+            return -1;
+        }
         auto bytes = image_bytes(g_, t.source);
         if (!bytes) {
             error_ = error_.empty() ? bytes.error() : error_;
@@ -1327,8 +1332,10 @@ private:
     // --------------------------------------------------------------------------------
 
     // The sidecar NAME.lensbake.json beside NAME.gltf, if there is one.
+    fs::path sidecar_path() const { return fs::path(g_.path).replace_extension(".lensbake.json"); }
+
     tl::expected<json, std::string> sidecar() const {
-        const fs::path p = fs::path(g_.path).replace_extension(".lensbake.json");
+        const fs::path p = sidecar_path();
         std::error_code ec;
         if (!fs::exists(p, ec)) return json();
         auto loaded = config::load_json(p.string());
@@ -1456,8 +1463,11 @@ private:
                                              width.get<int>(), height.get<int>(), aspect));
         if (!c.contains("sensor_mm")) {
             auto sensor_h = sensor_height_mm(c, yfov);
-            if (!sensor_h) {
-                error_ = problem(g_.path, "", sensor_h.error());
+            if (!sensor_h) {  // named by the file that set the camera up
+                error_ = fmt::format(
+                    "{}: {}",
+                    config::printable(patch->is_object() ? sidecar_path().string() : g_.path),
+                    sensor_h.error());
                 return;
             }
             c["sensor_mm"] = json::array({*sensor_h * film_aspect, *sensor_h});
