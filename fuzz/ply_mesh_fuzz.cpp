@@ -1,6 +1,5 @@
-// libFuzzer target for PLY meshes (render/scene/ply.h): feeds the bytes to parse_ply(), which
-// checks the header and walks the body before Assimp's PLY loader reads it. Besides crashes,
-// sanitizer reports, exceptions and Assimp's assertions (an abort), it checks what the reader
+// libFuzzer target for PLY meshes (render/scene/ply.h): feeds the bytes to parse_ply(). Besides
+// crashes, sanitizer reports and exceptions, it checks what the reader
 // promises: an error starts with the file name; a mesh that comes back has triangles, every
 // index names a vertex, every position is finite, one unit normal per vertex, and uvs for every
 // vertex or none.

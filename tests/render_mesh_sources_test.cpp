@@ -1,9 +1,8 @@
 // Where a mesh shape's triangles come from besides an OBJ file, and how it is placed: PLY files
-// (render/scene/ply.h: ASCII and binary, both byte orders, through Assimp after lensbake checks
-// the header), named meshes written in the scene (the top-level "meshes" block) and a transform
-// given as a 4 x 4 matrix (docs/scene-format.md). The same triangles from any source, placed by
-// the same transform in either form, render the same image bit for bit; every malformed input
-// is an error naming the file and line or key.
+// (render/scene/ply.h: ASCII and binary, both byte orders), named meshes written in the scene
+// (the top-level "meshes" block) and a transform given as a 4 x 4 matrix (docs/scene-format.md).
+// The same triangles from any source, placed by the same transform in either form, render the same
+// image bit for bit; every malformed input is an error naming the file and line or key.
 
 #include <cstring>
 #include <filesystem>
@@ -226,7 +225,7 @@ TEST_CASE("PLY: bad files are errors naming the file and the header line", "[ren
     bad.replace(bad.rfind("3 0 3 1"), 7, "3 0 9 1");
     CHECK_THAT(ply_error(bad), Contains("t.ply:18: face 3: refers to vertex 9 (the file has 4)"));
     CHECK_THAT(ply_error(ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 nan 0\n3 0 1 2\n"),
-               Contains("t.ply: vertex 2: its position is not finite"));
+               Contains("t.ply:13: vertex 2: its position is not finite"));
     // a file named in a scene
     CHECK_THAT(error_of(scene_text(R"("file": "missing.ply")")),
                Contains("shapes[0].file") && Contains("missing.ply"));

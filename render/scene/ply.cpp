@@ -2,19 +2,17 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <utility>
 #include <vector>
 
-#include <assimp/mesh.h>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 #include <fmt/format.h>
-#include <assimp/Importer.hpp>
 #include <glm/geometric.hpp>
 
 #include "common/config/input_file.h"
@@ -25,7 +23,7 @@ namespace lensbake::render {
 
 namespace {
 
-// --- the header, read and checked before Assimp reads the file ----------------------------------
+// --- the header ---------------------------------------------------------------------------------
 
 // PLY's scalar types.
 struct ScalarType {
@@ -171,66 +169,178 @@ tl::expected<PlyHeader, std::string> read_header(std::string_view bytes, const s
     return h;
 }
 
-// Walks the body as the header describes it, without keeping anything: every value present
-// (and, in ASCII, a number), every face index naming a vertex. What Assimp reads after this
-// holds together; its loader does not check all of it (a truncated file reached an assertion).
-class BodyWalk {
+// The vertex property that feeds a mesh attribute: position, normal and uv components.
+enum class Slot { none, x, y, z, nx, ny, nz, u, v };
+
+Slot slot_of(std::string_view name) {
+    static constexpr std::array<std::pair<std::string_view, Slot>, 12> kSlots{{
+        {"x", Slot::x},
+        {"y", Slot::y},
+        {"z", Slot::z},
+        {"nx", Slot::nx},
+        {"ny", Slot::ny},
+        {"nz", Slot::nz},
+        {"u", Slot::u},
+        {"v", Slot::v},
+        {"s", Slot::u},
+        {"t", Slot::v},
+        {"texture_u", Slot::u},
+        {"texture_v", Slot::v},
+    }};
+    for (const auto& [n, slot] : kSlots)
+        if (n == name) return slot;
+    return Slot::none;
+}
+
+// What the body holds for the mesh: vertex attributes and each face's corner indices.
+struct PlyBody {
+    std::vector<glm::vec3> positions, normals;
+    std::vector<glm::vec2> uvs;
+    std::vector<std::uint32_t> corners;       // every face's indices, in order
+    std::vector<std::uint32_t> face_offsets;  // face f: corners[face_offsets[f] .. [f + 1])
+};
+
+// Reads the body as the header describes it: every value present (and, in ASCII, a number of
+// the property's kind), every face index naming a vertex. Errors name the element, its index
+// and the property ("t.ply:14: face 0: vertex_indices: '1.5' is not a whole number"; binary
+// files: no line).
+class BodyReader {
 public:
-    BodyWalk(std::string_view bytes, const PlyHeader& h, const std::string& path)
+    BodyReader(std::string_view bytes, const PlyHeader& h, const std::string& path)
         : bytes_(bytes), h_(h), path_(path), pos_(h.body), line_(h.lines + 1) {}
 
-    tl::expected<void, std::string> run() {
+    tl::expected<PlyBody, std::string> run() {
+        PlyBody out;
         std::uint64_t vertices = 0;
         for (const PlyElement& e : h_.elements)
             if (e.name == "vertex") vertices = e.count;
         for (const PlyElement& e : h_.elements) {
+            const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+            std::vector<Slot> slots;
+            bool has_normal = false, has_u = false, has_v = false;
+            for (const PlyProperty& p : e.properties) {
+                slots.push_back(is_vertex && !p.count ? slot_of(p.name) : Slot::none);
+                has_normal = has_normal || slots.back() == Slot::nx;
+                has_u = has_u || slots.back() == Slot::u;
+                has_v = has_v || slots.back() == Slot::v;
+            }
+            const bool uvs = has_u && has_v;
+            if (is_vertex) {
+                out.positions.reserve(e.count);
+                if (has_normal) out.normals.reserve(e.count);
+                if (uvs) out.uvs.reserve(e.count);
+            }
+            if (is_face) out.face_offsets.push_back(0);
+            bool face_list_read = false;  // the first index list of a face is its corners
             for (std::uint64_t i = 0; i < e.count; ++i) {
-                for (const PlyProperty& p : e.properties) {
+                glm::vec3 position(0.0f), normal(0.0f);
+                glm::vec2 uv(0.0f);
+                face_list_read = false;
+                for (std::size_t k = 0; k < e.properties.size(); ++k) {
+                    const PlyProperty& p = e.properties[k];
                     if (!p.count) {
-                        if (!value(*p.type)) return truncated(e, i, p);
+                        const auto v = value(*p.type);
+                        if (!v) return failure(e, i, p);
+                        const auto f = static_cast<float>(*v);
+                        switch (slots[k]) {
+                            case Slot::x:
+                                position.x = f;
+                                break;
+                            case Slot::y:
+                                position.y = f;
+                                break;
+                            case Slot::z:
+                                position.z = f;
+                                break;
+                            case Slot::nx:
+                                normal.x = f;
+                                break;
+                            case Slot::ny:
+                                normal.y = f;
+                                break;
+                            case Slot::nz:
+                                normal.z = f;
+                                break;
+                            case Slot::u:
+                                uv.x = f;
+                                break;
+                            case Slot::v:
+                                uv.y = f;
+                                break;
+                            case Slot::none:
+                                break;
+                        }
                         continue;
                     }
                     const auto n = value(*p.count);
-                    if (!n) return truncated(e, i, p);
+                    if (!n) return failure(e, i, p);
                     if (*n < 0)
-                        return fail(
-                            fmt::format("{} {}: {} has a negative count", e.name, i, p.name));
-                    const bool index_list = e.name == "face" && is_index_list(p);
-                    for (std::int64_t k = 0; k < *n; ++k) {
+                        return fail(fmt::format("{} {}: {}: a negative count", e.name, i, p.name));
+                    const bool corners = is_face && is_index_list(p) && !face_list_read;
+                    face_list_read = face_list_read || corners;
+                    for (double c = 0; c < *n; ++c) {
                         const auto v = value(*p.type);
-                        if (!v) return truncated(e, i, p);
-                        if (index_list && (*v < 0 || static_cast<std::uint64_t>(*v) >= vertices))
+                        if (!v) return failure(e, i, p);
+                        if (!corners) continue;
+                        if (*v < 0 || *v >= static_cast<double>(vertices))
                             return fail(
                                 fmt::format("face {}: refers to vertex {} (the file has "
                                             "{})",
                                             i, *v, vertices));
+                        out.corners.push_back(static_cast<std::uint32_t>(*v));
                     }
                 }
+                if (is_vertex) {
+                    if (!std::isfinite(position.x) || !std::isfinite(position.y) ||
+                        !std::isfinite(position.z))
+                        return fail(fmt::format("vertex {}: its position is not finite", i));
+                    out.positions.push_back(position);
+                    if (has_normal) out.normals.push_back(normal);
+                    if (uvs) out.uvs.push_back(uv);
+                }
+                if (is_face)
+                    out.face_offsets.push_back(static_cast<std::uint32_t>(out.corners.size()));
             }
         }
-        return {};
+        return out;
     }
 
 private:
-    // The next value; for integer types the value itself, for floats 0 (only its presence and,
-    // in ASCII, its form matter here).
-    std::optional<std::int64_t> value(const ScalarType& t) {
+    std::optional<double> value(const ScalarType& t) {
         if (h_.format == PlyFormat::ascii) return ascii_value(t);
         if (bytes_.size() - pos_ < static_cast<std::size_t>(t.size)) return std::nullopt;
-        const auto* b = reinterpret_cast<const unsigned char*>(bytes_.data() + pos_);
+        unsigned char b[8];
+        std::memcpy(b, bytes_.data() + pos_, static_cast<std::size_t>(t.size));
         pos_ += static_cast<std::size_t>(t.size);
-        if (t.floating) return 0;
-        std::uint64_t u = 0;
-        for (int k = 0; k < t.size; ++k) {
-            const int byte = h_.format == PlyFormat::big_endian ? k : t.size - 1 - k;
-            u = (u << 8) | b[byte];
+        const bool swap =
+            (h_.format == PlyFormat::big_endian) == (std::endian::native == std::endian::little);
+        if (swap)
+            std::reverse(b, b + std::min<std::size_t>(static_cast<std::size_t>(t.size), sizeof b));
+        if (t.floating) {
+            if (t.size == 4)
+                return static_cast<double>(std::bit_cast<float>(load<std::uint32_t>(b)));
+            return std::bit_cast<double>(load<std::uint64_t>(b));
         }
-        if (t.is_signed && t.size < 8 && (u >> (8 * t.size - 1)) != 0)
-            return static_cast<std::int64_t>(u) - (std::int64_t{1} << (8 * t.size));
-        return static_cast<std::int64_t>(u);
+        switch (t.size) {
+            case 1:
+                return t.is_signed ? double(static_cast<std::int8_t>(b[0])) : double(b[0]);
+            case 2:
+                return t.is_signed ? double(static_cast<std::int16_t>(load<std::uint16_t>(b)))
+                                   : double(load<std::uint16_t>(b));
+            default:
+                return t.is_signed ? double(static_cast<std::int32_t>(load<std::uint32_t>(b)))
+                                   : double(load<std::uint32_t>(b));
+        }
     }
 
-    std::optional<std::int64_t> ascii_value(const ScalarType& t) {
+    template <typename U>
+    static U load(const unsigned char* b) {
+        U u;
+        std::memcpy(&u, b, sizeof(U));
+        return u;
+    }
+
+    std::optional<double> ascii_value(const ScalarType& t) {
         while (pos_ < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos_]))) {
             if (bytes_[pos_] == '\n') ++line_;
             ++pos_;
@@ -240,33 +350,33 @@ private:
         const std::string_view token = bytes_.substr(pos_, end - pos_);
         if (token.empty()) return std::nullopt;
         token_ = token;
+        double d = 0.0;
         if (t.floating) {
-            double d = 0.0;
             const auto r = std::from_chars(token.data(), token.data() + token.size(), d);
             if (r.ec != std::errc() || r.ptr != token.data() + token.size()) {
                 bad_token_ = true;
                 return std::nullopt;
             }
-            pos_ = end;
-            return 0;
-        }
-        std::int64_t v = 0;
-        const auto r = std::from_chars(token.data(), token.data() + token.size(), v);
-        if (r.ec != std::errc() || r.ptr != token.data() + token.size()) {
-            bad_token_ = true;
-            return std::nullopt;
+        } else {
+            std::int64_t v = 0;
+            const auto r = std::from_chars(token.data(), token.data() + token.size(), v);
+            if (r.ec != std::errc() || r.ptr != token.data() + token.size()) {
+                bad_token_ = true;
+                return std::nullopt;
+            }
+            d = static_cast<double>(v);
         }
         pos_ = end;
-        return v;
+        return d;
     }
 
-    tl::expected<void, std::string> fail(std::string message) const {
+    tl::expected<PlyBody, std::string> fail(std::string message) const {
         return tl::unexpected(
             fmt::format("{}: {}", at(path_, h_.format == PlyFormat::ascii ? line_ : 0), message));
     }
 
-    tl::expected<void, std::string> truncated(const PlyElement& e, std::uint64_t i,
-                                              const PlyProperty& p) const {
+    tl::expected<PlyBody, std::string> failure(const PlyElement& e, std::uint64_t i,
+                                               const PlyProperty& p) const {
         if (bad_token_)
             return fail(fmt::format("{} {}: {}: '{}' is not a {}", e.name, i, p.name,
                                     config::printable(token_),
@@ -286,7 +396,7 @@ private:
     bool bad_token_ = false;
 };
 
-tl::expected<void, std::string> check_file(std::string_view bytes, const std::string& path) {
+tl::expected<PlyBody, std::string> read_file(std::string_view bytes, const std::string& path) {
     auto header = read_header(bytes, path);
     if (!header) return tl::unexpected(header.error());
     const PlyHeader& h = *header;
@@ -320,7 +430,7 @@ tl::expected<void, std::string> check_file(std::string_view bytes, const std::st
     if (face == h.elements.end() || face->count == 0 ||
         std::none_of(face->properties.begin(), face->properties.end(), is_index_list))
         return fail(0, "no triangles (no face element with a vertex_indices list: a point cloud?)");
-    return BodyWalk(bytes, h, path).run();
+    return BodyReader(bytes, h, path).run();
 }
 
 }  // namespace
@@ -334,70 +444,38 @@ bool is_ply_file(std::string_view path) {
 }
 
 tl::expected<TriangleMesh, std::string> parse_ply(std::string_view bytes, const std::string& path) {
-    if (auto ok = check_file(bytes, path); !ok) return tl::unexpected(ok.error());
-
-    Assimp::Importer importer;
-    // No post-processing but Assimp's own consistency check: polygons are triangulated here, as
-    // OBJ faces are (Assimp's triangulation asserted on a face of a truncated file), and normals
-    // are not generated: lensbake's area weighting is the one OBJ meshes get.
-    const aiScene* ai = importer.ReadFileFromMemory(bytes.data(), bytes.size(),
-                                                    aiProcess_ValidateDataStructure, "ply");
-    if (!ai || (ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE))
-        return tl::unexpected(fmt::format("{}: cannot read it as a PLY mesh: {}", path,
-                                          config::printable(importer.GetErrorString())));
-
+    auto body = read_file(bytes, path);
+    if (!body) return tl::unexpected(body.error());
     TriangleMesh mesh;
     mesh.path = path;
-    bool all_normals = true;
-    bool all_uvs = true;
-    for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
-        all_normals = all_normals && ai->mMeshes[m]->HasNormals();
-        all_uvs = all_uvs && ai->mMeshes[m]->HasTextureCoords(0);
-    }
+    mesh.positions = std::move(body->positions);
+    mesh.uvs = std::move(body->uvs);
     std::vector<glm::dvec3> corners;
     std::vector<glm::uvec3> triangles;
-    for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
-        const aiMesh& in = *ai->mMeshes[m];
-        const std::size_t first = mesh.positions.size();
-        for (unsigned v = 0; v < in.mNumVertices; ++v) {
-            const aiVector3D& p = in.mVertices[v];
-            if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-                return tl::unexpected(
-                    fmt::format("{}: vertex {}: its position is not finite", path, first + v));
-            mesh.positions.emplace_back(p.x, p.y, p.z);
-            if (all_normals) {
-                const glm::vec3 n(in.mNormals[v].x, in.mNormals[v].y, in.mNormals[v].z);
-                const float len = glm::length(n);
-                mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len
-                                                                        : glm::vec3(0, 0, 1));
-            }
-            if (all_uvs)
-                mesh.uvs.emplace_back(in.mTextureCoords[0][v].x, in.mTextureCoords[0][v].y);
-        }
-        for (unsigned f = 0; f < in.mNumFaces; ++f) {
-            const aiFace& face = in.mFaces[f];
-            if (face.mNumIndices < 3) continue;  // points and lines carry no surface
-            corners.resize(face.mNumIndices);
-            for (unsigned k = 0; k < face.mNumIndices; ++k) {
-                if (face.mIndices[k] >= in.mNumVertices)
-                    return tl::unexpected(
-                        fmt::format("{}: face {}: refers to vertex {} (the file "
-                                    "has {})",
-                                    path, f, face.mIndices[k], in.mNumVertices));
-                corners[k] = glm::dvec3(mesh.positions[first + face.mIndices[k]]);
-            }
-            if (auto ok = triangulate_face(corners, triangles); !ok)
-                return tl::unexpected(fmt::format("{}: face {}: {}", path, f, ok.error()));
-            for (const glm::uvec3& t : triangles)
-                mesh.triangles.emplace_back(first + face.mIndices[t.x], first + face.mIndices[t.y],
-                                            first + face.mIndices[t.z]);
-        }
+    const std::vector<std::uint32_t>& index = body->corners;
+    for (std::size_t f = 0; f + 1 < body->face_offsets.size(); ++f) {
+        const std::uint32_t first = body->face_offsets[f],
+                            count = body->face_offsets[f + 1] - first;
+        if (count < 3) continue;  // points and lines carry no surface
+        corners.resize(count);
+        for (std::uint32_t k = 0; k < count; ++k)
+            corners[k] = glm::dvec3(mesh.positions[index[first + k]]);
+        if (auto ok = triangulate_face(corners, triangles); !ok)
+            return tl::unexpected(fmt::format("{}: face {}: {}", path, f, ok.error()));
+        for (const glm::uvec3& t : triangles)
+            mesh.triangles.emplace_back(index[first + t.x], index[first + t.y], index[first + t.z]);
     }
     if (mesh.triangles.empty()) return tl::unexpected(fmt::format("{}: no triangles", path));
-    if (all_normals)
+    if (!body->normals.empty()) {
+        mesh.normals.reserve(body->normals.size());
+        for (const glm::vec3& n : body->normals) {
+            const float len = glm::length(n);
+            mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0, 0, 1));
+        }
         mesh.normals_from_file = true;
-    else
+    } else {
         compute_vertex_normals(mesh);
+    }
     return mesh;
 }
 
