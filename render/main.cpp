@@ -121,23 +121,44 @@ std::string override_arguments(const camera::CameraOverrides& c, const camera::F
     return args;
 }
 
-// The scene of SCENE: a native .json file, or a glTF 2.0 file imported into one (docs/import.md,
-// "glTF 2.0"; `lens`, --lens as given, becomes the imported camera's lens), its notes first.
-tl::expected<render::Scene, std::string> load_scene_file(const std::string& path,
-                                                         const std::string& lens) {
-    const std::string ext = lowercase_extension(path);
-    if (ext != ".gltf" && ext != ".glb") return render::load_scene(path);
+// The import options `render` and `render convert` pass: --strict, and --lens (relative to the
+// current folder; the import's file names are relative to the imported file's).
+render::ImportOptions import_options(bool strict, const std::string& lens) {
     render::ImportOptions options;
-    if (!lens.empty()) {  // --lens is relative to the current folder, the import's to the file's
+    options.strict = strict;
+    if (!lens.empty()) {
         const std::string found = config::resolve_data_path(lens, ".");
-        options.lens = found.empty() ? lens : std::filesystem::absolute(found).string();
+        options.lens = std::filesystem::absolute(found.empty() ? lens : found).string();
     }
-    auto imported = render::import_gltf(path, options);
-    if (!imported) return tl::unexpected(imported.error());
-    auto scene = render::parse_scene(imported->scene.dump(), path);
-    if (!scene) return tl::unexpected(scene.error());
-    scene->notes.insert(scene->notes.begin(), imported->notes.begin(), imported->notes.end());
-    return scene;
+    return options;
+}
+
+// `render convert SCENE --out OUT.json`: the native scene of an imported one (docs/import.md).
+int run_convert(int argc, char** argv) {
+    CLI::App app{
+        "render convert: writes the native scene (JSON, docs/scene-format.md) of a pbrt-v4 "
+        "(.pbrt) or glTF 2.0 (.gltf, .glb) scene, to edit or to render"};
+    config::add_version_flag(app);
+    std::string in, out, lens;
+    bool strict = false;
+    app.add_option("scene", in, "the scene to convert: .pbrt, .gltf or .glb")->required();
+    app.add_option("-o,--out", out, "the native scene to write, a .json file")->required();
+    app.add_option("--lens", lens,
+                   "glTF: a lens file for the camera (a realistic camera framed as the glTF "
+                   "camera's field of view)");
+    app.add_flag("--strict", strict,
+                 "every unsupported directive, parameter or extension is an error, not a note");
+    if (const auto done = config::parse_command_line(app, argc, argv, "render convert"))
+        return *done;
+    auto notes = render::convert_scene(in, out, import_options(strict, lens));
+    if (!notes) {
+        fmt::print(stderr, "render convert: {}\n", notes.error());
+        return 1;
+    }
+    for (const std::string& note : *notes) fmt::print(stderr, "render convert: note: {}\n", note);
+    fmt::print(stderr, "render convert: wrote {} ({} note{})\n", out, notes->size(),
+               notes->size() == 1 ? "" : "s");
+    return 0;
 }
 
 }  // namespace
@@ -147,6 +168,7 @@ int run(int argc, char** argv) {
     CLI::App app{"render: ray traces a scene through a pinhole, a thin lens or a real lens"};
     app.footer(
         "Benchmark: render bench [SCENES...] [--quick] [--out DIR]  (render bench --help)\n"
+        "Import: render convert SCENE.pbrt|.gltf|.glb --out SCENE.json  (render convert --help)\n"
         "Formats: docs/scene-format.md; lens and cache search: docs/search-path.md");
     config::add_version_flag(app);
     std::string scene_path, out_path, lens_path_folders, cache_dir;
@@ -154,8 +176,8 @@ int run(int argc, char** argv) {
     camera::CameraOverrides camera_overrides;
     camera::FilmOverrides film_overrides;
     app.add_option("scene", scene_path,
-                   "scene file (JSON, docs/scene-format.md; or glTF 2.0 .gltf / .glb, "
-                   "docs/import.md)")
+                   "scene file: native JSON (docs/scene-format.md), or pbrt-v4 .pbrt, glTF 2.0 "
+                   ".gltf / .glb (imported: docs/import.md)")
         ->required();
     app.add_option("-o,--out", out_path,
                    "output image: .exr, .pfm or .png (default out/<scene>.png)");
@@ -212,6 +234,10 @@ int run(int argc, char** argv) {
         ->check(CLI::Range(1, camera::kMaxSpp))
         ->needs(adaptive_flag)
         ->excludes(app.get_option("--spp"));
+    bool strict_import = false;
+    app.add_flag("--strict", strict_import,
+                 "an imported scene (.pbrt, .gltf, .glb): every unsupported directive, parameter "
+                 "or extension is an error, not a note");
     app.add_flag("--aov", aov,
                  "also write NAME.spp.png/.exr (samples per pixel) and NAME.error.png/.exr "
                  "(error estimate) beside the image");
@@ -224,7 +250,8 @@ int run(int argc, char** argv) {
         return 1;
     };
 
-    auto loaded = load_scene_file(scene_path, camera_overrides.lens);
+    auto loaded =
+        render::load_any_scene(scene_path, import_options(strict_import, camera_overrides.lens));
     if (!loaded) return fail(loaded.error());
     render::Scene& scene = *loaded;
     for (const std::string& note : scene.notes) fmt::print(stderr, "render: note: {}\n", note);
@@ -363,6 +390,8 @@ int main(int argc, char** argv) {
     if (argc > 1 && std::string_view(argv[1]) == "bench")
         return lensbake::render::run_bench(argc - 1, argv + 1);
     try {
+        if (argc > 1 && std::string_view(argv[1]) == "convert")
+            return run_convert(argc - 1, argv + 1);
         return run(argc, argv);
     } catch (const std::exception& e) {  // out of memory and the like: a message, not a crash
         fmt::print(stderr, "render: internal error: {}\n", e.what());

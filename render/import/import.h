@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <tl/expected.hpp>
 
+#include "render/scene/scene.h"
+
 namespace lensbake::render {
 
 struct ImportOptions {
@@ -31,6 +33,29 @@ struct Imported {
     // "file: /json/pointer: ..." (glTF). `render` prints them as notes.
     std::vector<std::string> notes;
 };
+
+// The scene formats `render` reads, by the file name's extension (case ignored): `.pbrt`,
+// `.gltf` and `.glb` are imported; anything else is a native scene (`.json`).
+enum class SceneFormat { native, pbrt, gltf };
+SceneFormat scene_format(const std::string& path);
+
+// A `.pbrt`, `.gltf` or `.glb` file imported (its format's importer); a native file is an error.
+tl::expected<Imported, std::string> import_scene(const std::string& path,
+                                                 const ImportOptions& options);
+
+// Any scene file `render` reads: a native one parsed (render/scene/scene_file.h), an imported
+// one parsed from what its importer made, the import's notes first in Scene::notes. Errors in
+// an imported scene's native form name the file and the key ("x.pbrt: shapes[2].radius: ...").
+tl::expected<Scene, std::string> load_any_scene(const std::string& path,
+                                                const ImportOptions& options);
+
+// `render convert IN --out OUT.json`: IN imported with its file names relative to OUT's folder,
+// the native scene checked by parsing it as OUT, then written to OUT (pretty, 2-space indent)
+// through a temporary file and a rename, so that an OUT that was there is replaced whole or not
+// at all. OUT must end in .json and must not be IN. Returns the import's notes.
+tl::expected<std::vector<std::string>, std::string> convert_scene(const std::string& in,
+                                                                  const std::string& out,
+                                                                  ImportOptions options);
 
 // pbrt-v4 scene files (render/import/pbrt.cpp). Errors: "file:line: message".
 tl::expected<Imported, std::string> import_pbrt(const std::string& path,

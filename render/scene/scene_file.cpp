@@ -13,8 +13,8 @@
 
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
-#include "render/scene/ply.h"
 #include "render/import/gltf.h"
+#include "render/scene/ply.h"
 #include "render/texture/environment_map.h"
 #include "render/texture/image_texture.h"
 #include "render/texture/texture_cache.h"
@@ -402,7 +402,7 @@ struct Reader {
         for (std::size_t i = 0; i < v->size(); ++i) {
             const json& x = (*v)[i];
             const bool good = std::is_integral_v<T>
-                                  ? x.is_number_unsigned() &&
+                                  ? x.is_number_integer() && x.get<std::int64_t>() >= 0 &&
                                         x.get<std::uint64_t>() <= std::numeric_limits<T>::max()
                                   : x.is_number() && std::isfinite(x.get<double>()) &&
                                         std::abs(x.get<double>()) <= kMaxCoordinate_m;
@@ -1123,6 +1123,10 @@ tl::expected<Scene, std::string> parse_scene(std::string_view text, const std::s
     auto parsed = config::parse_json(text, file);
     if (!parsed) return tl::unexpected(parsed.error());
     return read_scene(*parsed, file);
+}
+
+tl::expected<Scene, std::string> parse_scene_json(const json& root, const std::string& file) {
+    return read_scene(root, file);
 }
 
 tl::expected<Scene, std::string> load_scene(const std::string& path) {

@@ -1,0 +1,189 @@
+// One path for every importer (render/import/import.h): `render SCENE.pbrt|.gltf|.glb` renders
+// what `render convert` writes, bit for bit, from wherever the converted file is put (its file
+// names are rewritten relative to it); convert refuses what it cannot write and never leaves half
+// a file; --strict turns notes into errors on both commands.
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <catch2/catch.hpp>
+
+#include "render/camera/scene_camera.h"
+#include "render/frame/renderer.h"
+#include "render/import/import.h"
+#include "render/scene/scene_file.h"
+#include "tests/test_helpers.h"
+
+using namespace lensbake;
+using namespace lensbake::render;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temp_dir() {
+    return testing::temp_dir_named("render-import-convert");
+}
+
+std::string write(const fs::path& p, const std::string& bytes) {
+    fs::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << bytes;
+    return p.string();
+}
+
+std::string read(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::vector<glm::vec3> pixels(const Scene& scene) {
+    auto cam = make_scene_camera(scene.camera, scene.film, scene.file, {});
+    INFO((cam ? std::string() : cam.error()));
+    REQUIRE(cam);
+    RenderOptions options;
+    options.threads = 2;
+    auto r = render::render(scene, *cam, options);
+    REQUIRE(r);
+    return r->image.pixels;
+}
+
+Scene loaded(const tl::expected<Scene, std::string>& s) {
+    INFO((s ? std::string() : s.error()));
+    REQUIRE(s);
+    return *s;
+}
+
+// A pbrt scene with a PLY mesh, an inline triangle mesh instanced twice, a sphere and an image
+// texture: every kind of file name the conversion has to rewrite but the lens.
+std::string pbrt_scene(const fs::path& dir) {
+    write(dir / "geometry" / "floor.ply",
+          "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+          "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+          "-2 -0.5 1\n2 -0.5 1\n2 -0.5 6\n-2 -0.5 6\n4 0 1 2 3\n");
+    return write(dir / "scene.pbrt", R"(# the conversion test's scene
+LookAt 0 0.3 0  0 0 3  0 1 0
+Camera "perspective" "float fov" 40
+Film "rgb" "integer xresolution" 24 "integer yresolution" 16
+Sampler "halton" "integer pixelsamples" 4
+WorldBegin
+LightSource "point" "point3 from" [1 2 0] "rgb I" [8 8 8]
+LightSource "infinite" "rgb L" [0.1 0.1 0.1]
+Material "diffuse" "rgb reflectance" [0.5 0.5 0.4]
+Shape "plymesh" "string filename" "geometry/floor.ply"
+ObjectBegin "wedge"
+  Shape "trianglemesh" "integer indices" [0 1 2] "point3 P" [-0.3 0 0  0.3 0 0  0 0.5 0]
+ObjectEnd
+AttributeBegin
+  Translate -0.5 0 3
+  ObjectInstance "wedge"
+AttributeEnd
+AttributeBegin
+  Translate 0.6 0 3.5
+  Rotate 30 0 1 0
+  ObjectInstance "wedge"
+AttributeEnd
+AttributeBegin
+  Material "diffuse" "rgb reflectance" [0.8 0.2 0.1]
+  Translate 0 0 4
+  Shape "sphere" "float radius" 0.3
+AttributeEnd
+)");
+}
+
+}  // namespace
+
+TEST_CASE(
+    "Convert: a pbrt scene renders as its converted native scene does, bit for bit, from "
+    "another folder",
+    "[render][import]") {
+    const fs::path dir = temp_dir() / "pbrt";
+    const std::string scene = pbrt_scene(dir);
+    const fs::path out = temp_dir() / "elsewhere" / "deeper" / "scene.json";
+    auto notes = convert_scene(scene, out.string(), {});
+    INFO((notes ? std::string() : notes.error()));
+    REQUIRE(notes);
+    const std::string text = read(out);
+    // the PLY file named relative to the converted scene, and the instanced mesh written once
+    CHECK_THAT(text, Contains("../../pbrt/geometry/floor.ply"));
+    const Scene direct = loaded(load_any_scene(scene, {}));
+    const Scene converted = loaded(load_scene(out.string()));
+    CHECK(converted.meshes.size() == direct.meshes.size());
+    CHECK(converted.shapes.size() == direct.shapes.size());
+    const auto a = pixels(direct), b = pixels(converted);
+    double sum = 0.0;
+    for (const glm::vec3& c : a) sum += c.x + c.y + c.z;
+    CHECK(sum > 0.0);
+    CHECK(a == b);
+}
+
+TEST_CASE("Convert: glTF files (.gltf, .glb) render as their converted native scenes do",
+          "[render][import]") {
+    for (const char* name : {"scene.glb", "triangle.gltf"}) {
+        INFO(name);
+        const std::string in = (fs::path("tests/data/gltf") / name).string();
+        const fs::path out = temp_dir() / "gltf" / (std::string(name) + ".json");
+        auto notes = convert_scene(in, out.string(), {});
+        INFO((notes ? std::string() : notes.error()));
+        REQUIRE(notes);
+        Scene direct = loaded(load_any_scene(in, {}));
+        Scene converted = loaded(load_scene(out.string()));
+        // small and quick: the film divided by 20 (its aspect kept, as the sensor's is)
+        REQUIRE(direct.film.width % 20 == 0);
+        REQUIRE(direct.film.height % 20 == 0);
+        for (Scene* s : {&direct, &converted})
+            s->film.width /= 20, s->film.height /= 20, s->film.spp = 2;
+        CHECK(pixels(direct) == pixels(converted));
+        // the notes: the same as the import's, once each
+        CHECK(direct.notes.size() >= notes->size());
+    }
+}
+
+TEST_CASE("Convert: refuses what it cannot write, and leaves what was there", "[render][import]") {
+    const fs::path dir = temp_dir() / "refuse";
+    const std::string scene = pbrt_scene(dir);
+    const auto error = [&](const std::string& in, const std::string& out) {
+        auto r = convert_scene(in, out, {});
+        return r ? std::string() : r.error();
+    };
+    CHECK_THAT(error(scene, (dir / "out.txt").string()), Contains("--out") && Contains(".json"));
+    CHECK_THAT(error("scenes/default.json", (dir / "x.json").string()),
+               Contains("not a file to import"));
+    // a scene that does not import: the old output stays as it was, no temporary file is left
+    const std::string old_text = "{\"old\": true}\n";
+    const std::string out = write(dir / "kept.json", old_text);
+    const std::string broken =
+        write(dir / "broken.pbrt", "WorldBegin\nShape \"sphere\" \"float radius\" [\n");
+    CHECK_THAT(error(broken, out), Contains("broken.pbrt:"));
+    CHECK(read(out) == old_text);
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+    CHECK(files == 3);  // scene.pbrt, kept.json, broken.pbrt
+}
+
+TEST_CASE("Convert and render on the command line, --strict", "[render][import]") {
+    const fs::path dir = temp_dir() / "cli";
+    const std::string scene = pbrt_scene(dir);
+    const std::string out = (dir / "native.json").string();
+    const auto convert = testing::run_command(
+        fmt::format("{}/render convert {} --out {}", LENSBAKE_BIN_DIR, scene, out));
+    INFO(convert.output);
+    CHECK(convert.exit_code == 0);
+    CHECK_THAT(convert.output, Contains("render convert: note: ") &&
+                                   Contains("Sampler \"halton\"") && Contains("wrote"));
+    CHECK(fs::exists(out));
+    const auto strict = testing::run_command(fmt::format(
+        "{}/render {} --strict --out {}", LENSBAKE_BIN_DIR, scene, (dir / "x.png").string()));
+    INFO(strict.output);
+    CHECK(strict.exit_code != 0);
+    CHECK_THAT(strict.output, Contains("scene.pbrt:5:"));
+    CHECK_FALSE(fs::exists(dir / "x.png"));
+    const auto rendered = testing::run_command(fmt::format(
+        "{}/render {} --threads 2 --out {}", LENSBAKE_BIN_DIR, scene, (dir / "y.png").string()));
+    INFO(rendered.output);
+    CHECK(rendered.exit_code == 0);
+    CHECK_THAT(rendered.output, Contains("render: note: ") && Contains("scene.pbrt:5:"));
+    CHECK(fs::exists(dir / "y.png"));
+}
