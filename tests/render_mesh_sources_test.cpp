@@ -196,6 +196,9 @@ TEST_CASE("PLY: bad files are errors naming the file and the header line", "[ren
     CHECK_THAT(ply_error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
                          "property float y\nend_header\n0 0\n"),
                Contains("no vertex element with x, y and z"));
+    std::string twice = ply_header("ascii", 1, 1);
+    twice.insert(twice.find("end_header"), "element face 1\n");
+    CHECK_THAT(ply_error(twice), Contains("t.ply:10: a second element face (line 8 has one)"));
     // a point cloud
     CHECK_THAT(ply_error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
                          "property float y\nproperty float z\nend_header\n0 0 0\n"),

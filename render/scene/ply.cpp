@@ -144,6 +144,10 @@ tl::expected<PlyHeader, std::string> read_header(std::string_view bytes, const s
                             fmt::format("element {}: {} is more than the {} elements lensbake "
                                         "reads",
                                         config::printable(fields[1]), count, kMaxPlyElementCount));
+            for (const PlyElement& e : h.elements)
+                if (e.name == fields[1])
+                    return fail(h.lines, fmt::format("a second element {} (line {} has one)",
+                                                     config::printable(fields[1]), e.line));
             h.elements.push_back({std::string(fields[1]), count, h.lines, {}});
         } else if (keyword == "property") {
             if (h.elements.empty()) return fail(h.lines, "a property before any element");
