@@ -3,6 +3,7 @@
 // names are rewritten relative to it); convert refuses what it cannot write and never leaves half
 // a file; --strict turns notes into errors on both commands.
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -117,6 +118,56 @@ TEST_CASE(
     for (const glm::vec3& c : a) sum += c.x + c.y + c.z;
     CHECK(sum > 0.0);
     CHECK(a == b);
+}
+
+TEST_CASE(
+    "Convert: a large inline mesh is written as a PLY file beside the scene, and renders "
+    "the same",
+    "[render][import]") {
+    // an 80 x 80 vertex height field with normals and uvs: past kMaxInlineMeshVertices
+    const int n = 80;
+    std::string p, nn, uv, idx;
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            const double x = -1.0 + 2.0 * i / (n - 1), z = 2.0 + 2.0 * j / (n - 1);
+            p += fmt::format("{} {} {} ", x, 0.1 * std::sin(3 * x) - 0.4, z);
+            nn += fmt::format("{} 1 0 ", -0.3 * std::cos(3 * x));
+            uv += fmt::format("{} {} ", double(i) / (n - 1), double(j) / (n - 1));
+            if (i + 1 < n && j + 1 < n) {
+                const int a = j * n + i;
+                idx += fmt::format("{} {} {} {} {} {} ", a, a + 1, a + n, a + 1, a + n + 1, a + n);
+            }
+        }
+    REQUIRE(n * n > static_cast<int>(kMaxInlineMeshVertices));
+    const fs::path dir = temp_dir() / "large";
+    const std::string scene =
+        write(dir / "terrain.pbrt",
+              "LookAt 0 0.6 0  0 0 3  0 1 0\nCamera \"perspective\" \"float fov\" 50\n"
+              "Film \"rgb\" \"integer xresolution\" 20 \"integer yresolution\" 20\n"
+              "Sampler \"halton\" \"integer pixelsamples\" 2\nWorldBegin\n"
+              "LightSource \"point\" \"point3 from\" [0.5 2 1] \"rgb I\" [6 6 6]\n"
+              "Material \"diffuse\"\nShape \"trianglemesh\" \"point3 P\" [" +
+                  p + "] \"normal N\" [" + nn + "] \"point2 uv\" [" + uv +
+                  "] \"integer indices\" [" + idx + "]\n");
+    const fs::path out = temp_dir() / "large-out" / "terrain.json";
+    auto notes = convert_scene(scene, out.string(), {});
+    INFO((notes ? std::string() : notes.error()));
+    REQUIRE(notes);
+    const std::string text = read(out);
+    CHECK_THAT(text, Contains("terrain.meshes/"));
+    CHECK(text.find("\"positions\"") == std::string::npos);
+    std::size_t ply_files = 0;
+    for (const auto& e : fs::directory_iterator(temp_dir() / "large-out" / "terrain.meshes"))
+        ply_files += e.path().extension() == ".ply";
+    CHECK(ply_files == 1);
+    const Scene direct = loaded(load_any_scene(scene, {}));
+    const Scene converted = loaded(load_scene(out.string()));
+    REQUIRE(converted.meshes.size() == 1);
+    CHECK(converted.meshes[0].positions == direct.meshes[0].positions);
+    CHECK(converted.meshes[0].normals == direct.meshes[0].normals);
+    CHECK(converted.meshes[0].uvs == direct.meshes[0].uvs);
+    CHECK(converted.meshes[0].triangles == direct.meshes[0].triangles);
+    CHECK(pixels(direct) == pixels(converted));
 }
 
 TEST_CASE("Convert: glTF files (.gltf, .glb) render as their converted native scenes do",

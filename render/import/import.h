@@ -52,7 +52,10 @@ tl::expected<Scene, std::string> load_any_scene(const std::string& path,
 // `render convert IN --out OUT.json`: IN imported with its file names relative to OUT's folder,
 // the native scene checked by parsing it as OUT, then written to OUT (pretty, 2-space indent)
 // through a temporary file and a rename, so that an OUT that was there is replaced whole or not
-// at all. OUT must end in .json and must not be IN. Returns the import's notes.
+// at all. OUT must end in .json and must not be IN. Named meshes of more than
+// kMaxInlineMeshVertices vertices (pbrt's trianglemesh) are written as binary PLY files into the
+// folder OUT_STEM.meshes/ beside OUT and named by file. Returns the import's notes.
+inline constexpr std::size_t kMaxInlineMeshVertices = 4096;
 tl::expected<std::vector<std::string>, std::string> convert_scene(const std::string& in,
                                                                   const std::string& out,
                                                                   ImportOptions options);

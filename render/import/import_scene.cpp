@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <map>
+#include <set>
 #include <span>
 
 #include <fmt/format.h>
@@ -10,6 +12,7 @@
 #include "common/cache/pupil_grid_file.h"
 #include "common/config/printable.h"
 #include "render/import/import.h"
+#include "render/scene/ply.h"
 #include "render/scene/scene_file.h"
 
 namespace lensbake::render {
@@ -52,6 +55,81 @@ tl::expected<Scene, std::string> load_any_scene(const std::string& path,
     return scene;
 }
 
+namespace {
+
+// A named mesh's flat array, as the native reader reads it (render/scene/scene_file.cpp).
+template <typename T>
+std::vector<T> flat(const nlohmann::json& mesh, const char* key) {
+    std::vector<T> out;
+    if (const auto it = mesh.find(key); it != mesh.end() && it->is_array())
+        for (const nlohmann::json& x : *it) out.push_back(x.get<T>());
+    return out;
+}
+
+// A file name from a mesh's name: letters, digits, '-' and '_' kept, anything else '_'.
+std::string file_stem(const std::string& name) {
+    std::string stem;
+    for (const char c : name)
+        stem += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
+    return stem.empty() ? "mesh" : stem;
+}
+
+// Named meshes of more than kMaxInlineMeshVertices vertices, written as binary PLY files into
+// `folder` (made when needed) and named by the shapes instead: a scene of JSON numbers would be
+// four times the size, slow to read, and past the scene file's limit for a large asset.
+tl::expected<void, std::string> write_large_meshes(nlohmann::json& scene, const fs::path& folder,
+                                                   const fs::path& relative_to) {
+    const auto meshes = scene.find("meshes");
+    if (meshes == scene.end() || !meshes->is_object()) return {};
+    std::map<std::string, std::string> file_of;  // mesh name -> its file, relative
+    std::set<std::string> stems;
+    for (const auto& [name, mesh] : meshes->items()) {
+        const auto positions = flat<float>(mesh, "positions");
+        if (positions.size() / 3 <= kMaxInlineMeshVertices) continue;
+        const auto indices = flat<std::uint32_t>(mesh, "indices");
+        const auto normals = flat<float>(mesh, "normals");
+        const auto uvs = flat<float>(mesh, "uvs");
+        std::vector<glm::vec3> p, n;
+        std::vector<glm::vec2> uv;
+        std::vector<glm::uvec3> t;
+        for (std::size_t i = 0; i + 2 < positions.size(); i += 3)
+            p.emplace_back(positions[i], positions[i + 1], positions[i + 2]);
+        for (std::size_t i = 0; i + 2 < normals.size(); i += 3)
+            n.emplace_back(normals[i], normals[i + 1], normals[i + 2]);
+        for (std::size_t i = 0; i + 1 < uvs.size(); i += 2) uv.emplace_back(uvs[i], uvs[i + 1]);
+        for (std::size_t i = 0; i + 2 < indices.size(); i += 3)
+            t.emplace_back(indices[i], indices[i + 1], indices[i + 2]);
+        std::string stem = file_stem(name);
+        for (int k = 2; !stems.insert(stem).second; ++k)
+            stem = file_stem(name) + "-" + std::to_string(k);
+        std::error_code ec;
+        fs::create_directories(folder, ec);
+        if (ec)
+            return tl::unexpected(fmt::format("{}: cannot create the folder: {}",
+                                              config::printable(folder.string()), ec.message()));
+        const fs::path file = folder / (stem + ".ply");
+        const std::string bytes = encode_ply(p, t, n, uv);
+        if (auto written = cache::write_file_atomically(
+                file.string(),
+                std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()));
+            !written)
+            return tl::unexpected(written.error());
+        file_of.emplace(name, fs::relative(file, relative_to).generic_string());
+    }
+    for (const auto& [name, file] : file_of) meshes->erase(name);
+    if (meshes->empty()) scene.erase("meshes");
+    if (const auto shapes = scene.find("shapes"); shapes != scene.end() && shapes->is_array())
+        for (nlohmann::json& shape : *shapes)
+            if (const auto m = shape.find("mesh"); m != shape.end() && m->is_string())
+                if (const auto it = file_of.find(m->get<std::string>()); it != file_of.end()) {
+                    shape.erase("mesh");
+                    shape["file"] = it->second;
+                }
+    return {};
+}
+
+}  // namespace
+
 tl::expected<std::vector<std::string>, std::string> convert_scene(const std::string& in,
                                                                   const std::string& out,
                                                                   ImportOptions options) {
@@ -67,11 +145,14 @@ tl::expected<std::vector<std::string>, std::string> convert_scene(const std::str
     options.paths_relative_to = folder.string();
     auto imported = import_scene(in, options);
     if (!imported) return tl::unexpected(imported.error());
-    const std::string text = imported->scene.dump(2) + "\n";
     // What is written must load as it will be loaded: from OUT, its names relative to OUT's
     // folder, which must exist for a name like "../x.ply" to resolve.
     fs::create_directories(folder, ec);
     if (ec) return fail(fmt::format("cannot create its folder: {}", ec.message()));
+    const fs::path mesh_folder = folder / (fs::path(out).stem().string() + ".meshes");
+    if (auto meshes = write_large_meshes(imported->scene, mesh_folder, folder); !meshes)
+        return tl::unexpected(meshes.error());
+    const std::string text = imported->scene.dump(2) + "\n";
     if (auto check = parse_scene_json(imported->scene, out); !check)
         return tl::unexpected(
             fmt::format("{}: the converted scene does not load (nothing was "

@@ -439,6 +439,39 @@ tl::expected<PlyBody, std::string> read_file(std::string_view bytes, const std::
 
 }  // namespace
 
+std::string encode_ply(const std::vector<glm::vec3>& positions,
+                       const std::vector<glm::uvec3>& triangles,
+                       const std::vector<glm::vec3>& normals, const std::vector<glm::vec2>& uvs) {
+    const bool with_normals = !normals.empty() && normals.size() == positions.size();
+    const bool with_uvs = !uvs.empty() && uvs.size() == positions.size();
+    std::string out = fmt::format(
+        "ply\nformat binary_little_endian 1.0\ncomment written by "
+        "lensbake\nelement vertex {}\nproperty float x\n"
+        "property float y\nproperty float z\n",
+        positions.size());
+    if (with_normals) out += "property float nx\nproperty float ny\nproperty float nz\n";
+    if (with_uvs) out += "property float u\nproperty float v\n";
+    out += fmt::format("element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+                       triangles.size());
+    const auto put = [&out](auto value) {
+        static_assert(std::endian::native == std::endian::little, "little-endian hosts only");
+        char bytes[sizeof(value)];
+        std::memcpy(bytes, &value, sizeof(value));
+        out.append(bytes, sizeof(value));
+    };
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+        for (int k = 0; k < 3; ++k) put(positions[i][k]);
+        if (with_normals)
+            for (int k = 0; k < 3; ++k) put(normals[i][k]);
+        if (with_uvs) put(uvs[i].x), put(uvs[i].y);
+    }
+    for (const glm::uvec3& t : triangles) {
+        put(std::uint8_t{3});
+        for (int k = 0; k < 3; ++k) put(static_cast<std::uint32_t>(t[k]));
+    }
+    return out;
+}
+
 bool is_ply_file(std::string_view path) {
     if (path.size() < 4) return false;
     std::string ext(path.substr(path.size() - 4));

@@ -21,6 +21,10 @@
 #include <cstddef>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
 
 #include <tl/expected.hpp>
 
@@ -36,6 +40,13 @@ tl::expected<TriangleMesh, std::string> load_ply(const std::string& path);
 
 // The same, from the file's bytes; `path` names it in messages.
 tl::expected<TriangleMesh, std::string> parse_ply(std::string_view bytes, const std::string& path);
+
+// A binary little-endian PLY file of these vertices (float x, y, z; nx, ny, nz when `normals`
+// has one per position; u, v when `uvs` has) and triangles (uchar 3, uint indices): what
+// `render convert` writes for a large mesh. parse_ply() reads it back to the same floats.
+std::string encode_ply(const std::vector<glm::vec3>& positions,
+                       const std::vector<glm::uvec3>& triangles,
+                       const std::vector<glm::vec3>& normals, const std::vector<glm::vec2>& uvs);
 
 // Whether a mesh file name ends in .ply (case ignored): read as PLY, else as OBJ.
 bool is_ply_file(std::string_view path);
