@@ -175,6 +175,14 @@ TEST_CASE("PLY: polygons are triangulated, normals and uvs are the file's", "[re
     CHECK(m->normals_from_file);
     REQUIRE(m->normals.size() == 4);
     CHECK(m->normals[2] == glm::vec3(0, 0, 1));  // normalised
+    // a normal so short that float squares underflow is still made unit; a zero one is (0, 0, 1)
+    std::string tiny = s;
+    tiny.replace(tiny.find("0 0 0 0 0 2"), 11, "0 0 0 1e-25 0 0");
+    tiny.replace(tiny.find("1 0 0 0 0 2"), 11, "1 0 0 0 0 0");
+    auto t = parse_ply(tiny, "tiny.ply");
+    REQUIRE(t);
+    CHECK(t->normals[0] == glm::vec3(1, 0, 0));
+    CHECK(t->normals[1] == glm::vec3(0, 0, 1));
     REQUIRE(m->uvs.size() == 4);
     CHECK(m->uvs[2] == glm::vec2(1, 1));
 }
@@ -236,6 +244,9 @@ TEST_CASE("PLY: bad files are errors naming the file and the header line", "[ren
           "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
           "property float y\nproperty float z\nend_header\n0 0 0\n");
     CHECK_THAT(error_of(scene_text(R"("file": "cloud.ply")")), Contains("cloud.ply: no triangles"));
+    write("scene.glb", "glTF");
+    CHECK_THAT(error_of(scene_text(R"("file": "scene.glb")")),
+               Contains("shapes[0].file: a glTF file as a mesh needs \"gltf_mesh\""));
 }
 
 TEST_CASE(

@@ -346,6 +346,18 @@ tl::expected<void, std::string> triangulate_face(const std::vector<glm::dvec3>& 
     return {};
 }
 
+glm::vec3 unit_normal(const glm::vec3& n) {
+    const float len = glm::length(n);
+    if (len > 0.0f && std::isfinite(len)) {
+        const glm::vec3 u = n / len;
+        if (std::abs(glm::dot(u, u) - 1.0f) < 1e-4f) return u;
+    }
+    const glm::dvec3 d(n);
+    const double dlen = glm::length(d);
+    if (!(dlen > 0.0) || !std::isfinite(dlen)) return glm::vec3(0.0f, 0.0f, 1.0f);
+    return glm::vec3(d / dlen);
+}
+
 void compute_vertex_normals(TriangleMesh& mesh) {
     mesh.normals.assign(mesh.positions.size(), glm::vec3(0.0f));
     for (const glm::uvec3& t : mesh.triangles) {
@@ -355,11 +367,7 @@ void compute_vertex_normals(TriangleMesh& mesh) {
         mesh.normals[t.y] += n;
         mesh.normals[t.z] += n;
     }
-    for (glm::vec3& n : mesh.normals) {
-        const float len = glm::length(n);
-        n = len > 0.0f && std::isfinite(len) ? n / len
-                                             : glm::vec3(0.0f, 0.0f, 1.0f);  // unused, degenerate
-    }
+    for (glm::vec3& n : mesh.normals) n = unit_normal(n);  // (0, 0, 1): unused, degenerate
     mesh.normals_from_file = false;
 }
 
@@ -431,12 +439,9 @@ tl::expected<TriangleMesh, std::string> load_obj(const std::string& path) {
         if (inserted) {
             mesh.positions.push_back(obj.positions[static_cast<std::size_t>(c.position)]);
             position_of.push_back(key.position);
-            if (all_normals) {
-                const glm::vec3 n = obj.normals[static_cast<std::size_t>(c.normal)];
-                const float len = glm::length(n);
-                mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len
-                                                                        : glm::vec3(0, 0, 1));
-            }
+            if (all_normals)
+                mesh.normals.push_back(
+                    unit_normal(obj.normals[static_cast<std::size_t>(c.normal)]));
             if (all_uvs) mesh.uvs.push_back(obj.texcoords[static_cast<std::size_t>(c.texcoord)]);
         }
         return it->second;

@@ -63,6 +63,11 @@ tl::expected<TriangleMesh, std::string> load_obj(const std::string& path);
 tl::expected<void, std::string> triangulate_face(const std::vector<glm::dvec3>& corners,
                                                  std::vector<glm::uvec3>& out);
 
+// n normalised; (0, 0, 1) where it has no direction (zero, not finite). In float as the
+// readers always did, and again in double where float lost the length (components below 1e-19,
+// whose squares underflow), so that every normal that comes back is unit.
+glm::vec3 unit_normal(const glm::vec3& n);
+
 // Area-weighted vertex normals: the sum of cross(e1, e2) of the faces around each vertex.
 void compute_vertex_normals(TriangleMesh& mesh);
 

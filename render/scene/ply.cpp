@@ -221,14 +221,17 @@ public:
         for (const PlyElement& e : h_.elements) {
             const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
             std::vector<Slot> slots;
-            bool has_normal = false, has_u = false, has_v = false;
+            bool has_nx = false, has_ny = false, has_nz = false, has_u = false, has_v = false;
             for (const PlyProperty& p : e.properties) {
                 slots.push_back(is_vertex && !p.count ? slot_of(p.name) : Slot::none);
-                has_normal = has_normal || slots.back() == Slot::nx;
+                has_nx = has_nx || slots.back() == Slot::nx;
+                has_ny = has_ny || slots.back() == Slot::ny;
+                has_nz = has_nz || slots.back() == Slot::nz;
                 has_u = has_u || slots.back() == Slot::u;
                 has_v = has_v || slots.back() == Slot::v;
             }
             const bool uvs = has_u && has_v;
+            const bool has_normal = has_nx && has_ny && has_nz;  // else area-weighted ones
             if (is_vertex) {
                 out.positions.reserve(e.count);
                 if (has_normal) out.normals.reserve(e.count);
@@ -505,10 +508,7 @@ tl::expected<TriangleMesh, std::string> parse_ply(std::string_view bytes, const 
     if (mesh.triangles.empty()) return tl::unexpected(fmt::format("{}: no triangles", path));
     if (!body->normals.empty()) {
         mesh.normals.reserve(body->normals.size());
-        for (const glm::vec3& n : body->normals) {
-            const float len = glm::length(n);
-            mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0, 0, 1));
-        }
+        for (const glm::vec3& n : body->normals) mesh.normals.push_back(unit_normal(n));
         mesh.normals_from_file = true;
     } else {
         compute_vertex_normals(mesh);

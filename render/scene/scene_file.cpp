@@ -14,6 +14,7 @@
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
 #include "render/import/gltf.h"
+#include "render/import/import.h"
 #include "render/scene/ply.h"
 #include "render/texture/environment_map.h"
 #include "render/texture/image_texture.h"
@@ -444,11 +445,8 @@ struct Reader {
         if (n.empty()) {
             compute_vertex_normals(m);
         } else {
-            for (std::size_t i = 0; i < n.size(); i += 3) {
-                const glm::vec3 v(n[i], n[i + 1], n[i + 2]);
-                const float len = glm::length(v);
-                m.normals.push_back(len > 0.0f ? v / len : glm::vec3(0, 0, 1));
-            }
+            for (std::size_t i = 0; i < n.size(); i += 3)
+                m.normals.push_back(unit_normal(glm::vec3(n[i], n[i + 1], n[i + 2])));
             m.normals_from_file = true;
         }
         return m;
@@ -490,6 +488,12 @@ struct Reader {
         const std::string path = f.required_file("file", dir);
         if (!f.ok()) return 0;
         if (f.has("gltf_mesh") || f.has("gltf_primitive")) return gltf_primitive(f, path);
+        if (scene_format(path) == SceneFormat::gltf) {
+            f.fail("file",
+                   "a glTF file as a mesh needs \"gltf_mesh\" (and \"gltf_primitive\"): "
+                   "which of its meshes; render the file itself to import it whole");
+            return 0;
+        }
         if (auto it = mesh_of_file.find(path); it != mesh_of_file.end()) return it->second;
         auto loaded = is_ply_file(path) ? load_ply(path) : load_obj(path);
         if (!loaded) {
