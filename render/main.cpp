@@ -294,10 +294,13 @@ int run(int argc, char** argv) {
     lens_options.cache_given = cache_option->count() > 0;
     lens_options.plan_given = plan_option->count() > 0;
     lens_options.plan = *config::from_name(camera::kSamplePlanNames, plan_name);
-    lens_options.cached.bake_command = fmt::format(
-        "{} cache --scene {}{}", config::shell_quote(config::sibling_program("bake")),
-        config::shell_quote(std::filesystem::absolute(scene.file).lexically_normal().string()),
-        override_arguments(camera_overrides, film_overrides, cam));  // the layout: lens_source
+    // `bake cache --scene` reads native scenes; for an imported one the suggestion spells the
+    // camera out (--lens, --focus, ...: camera::bake_cache_command)
+    if (render::scene_format(scene.file) == render::SceneFormat::native)
+        lens_options.cached.bake_command = fmt::format(
+            "{} cache --scene {}{}", config::shell_quote(config::sibling_program("bake")),
+            config::shell_quote(std::filesystem::absolute(scene.file).lexically_normal().string()),
+            override_arguments(camera_overrides, film_overrides, cam));  // the layout: lens_source
     lens_options.cached.on_problem = [](const std::string& m) {
         fmt::print(stderr, "render: {}\n", m);
     };
