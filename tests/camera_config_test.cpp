@@ -285,6 +285,10 @@ TEST_CASE("camera_config: a scene file's camera and film blocks alone", "[camera
         parse(R"({"camera": {"type": "pinhole"}, "film": {"spp": -1}})"), "s.json");
     CHECK_THAT(bad_film.error(), Contains("s.json: film.spp"));
     CHECK_THAT(load_camera_film("/nonexistent/scene.json").error(), Contains("cannot open"));
+    // imported formats: the way to a native scene, before any file is read
+    for (const char* f : {"kitchen.pbrt", "duck.GLB", "duck.gltf"})
+        CHECK_THAT(load_camera_film(f).error(),
+                   Contains("--scene takes a native scene (.json)") && Contains("render convert"));
     std::filesystem::remove(path);
 }
 

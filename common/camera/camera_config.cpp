@@ -1,6 +1,7 @@
 #include "common/camera/camera_config.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -200,6 +201,14 @@ tl::expected<CameraFilm, std::string> read_camera_film(const json& scene, const 
 }
 
 tl::expected<CameraFilm, std::string> load_camera_film(const std::string& scene_path) {
+    // Imported formats are the renderer's (render/import/): name the way from here
+    std::string ext = std::filesystem::path(scene_path).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == ".pbrt" || ext == ".gltf" || ext == ".glb")
+        return tl::unexpected(fmt::format(
+            "{}: --scene takes a native scene (.json); write one with `render convert {} --out "
+            "SCENE.json`, or give the camera as options (--lens, --focus, --width, ...)",
+            scene_path, scene_path));
     auto parsed = config::load_json(scene_path);
     if (!parsed) return tl::unexpected(parsed.error());
     return read_camera_film(*parsed, scene_path);
