@@ -206,6 +206,19 @@ WorldBegin
     CHECK(t["focus_m"].get<double>() == Approx(2.0 + s_i * 1e-3));
     CHECK(1.0 / t["focal_length_mm"].get<double>() == Approx(1.0 / 2000.0 + 1.0 / s_i));
     parse(thin.scene.dump(), "thin.json");
+
+    // pbrt-v3 files often mirror the camera themselves (Scale -1 1 1): then pbrt's image shows
+    // world -x on the right, as the native camera does unmirrored, and the world is not mirrored
+    const Imported v3 = import_ok(R"(Scale -1 1 1
+LookAt 0 0 -5  0 0 0  0 1 0
+Camera "perspective"
+WorldBegin
+Translate 1 0 2
+Shape "sphere"
+)");
+    CHECK(v3.scene["camera"]["look_at"][2].get<double>() >
+          v3.scene["camera"]["position"][2].get<double>());
+    CHECK(v3.scene["shapes"][0]["center"] == json({1.0, 0.0, 2.0}));
 }
 
 TEST_CASE("pbrt import: meshes, instances, transforms and ReverseOrientation",
@@ -388,6 +401,9 @@ TEST_CASE("pbrt import: bad input is an error naming file and line", "[render][i
          "\"radius\" has no value"},
         {"WorldBegin\nShape \"sphere\" \"radius\" 1",
          "scene.pbrt:2: Shape: expected a parameter \"type name\", got \"radius\""},
+        {"WorldBegin\nFilm \"rgb\"", "scene.pbrt:2: Film after WorldBegin"},
+        {"WorldBegin\nShape \"plymesh\" \"string filename\" \"\xff.ply\"",
+         "scene.pbrt:2: the file name \"\\xff.ply\" is not UTF-8"},
     };
     for (const Case& c : cases) {
         CAPTURE(c.text);
@@ -428,15 +444,15 @@ TEST_CASE(
                           "strict import)"));
 }
 
-TEST_CASE("pbrt import: the seeds of the fuzzer import or fail cleanly", "[render][import][pbrt]") {
+TEST_CASE("pbrt import: the seeds of the fuzzer import", "[render][import][pbrt]") {
     int seeds = 0;
     for (const auto& entry : fs::directory_iterator(LENSBAKE_SOURCE_DIR "/tests/data/pbrt")) {
         if (entry.path().extension() != ".pbrt") continue;
         ++seeds;
         CAPTURE(entry.path().string());
+        // every seed is a valid scene (the fuzzer mutates them from there)
         auto r = import_pbrt(entry.path().string(), {});
-        if (r) continue;
-        CHECK_THAT(r.error(), StartsWith(entry.path().string()));
+        CHECK((r ? std::string() : r.error()) == "");
     }
     CHECK(seeds >= 3);
 }

@@ -802,6 +802,8 @@ private:
             include(l, read_string(d));
         } else if (d == "WorldBegin") {
             world_begin(l);
+        } else if (d == "Accelerator") {
+            skip_arguments();  // how pbrt builds its BVH: nothing of the image
         } else if (d == "WorldEnd") {
             // pbrt-v3's end of the scene; pbrt-v4 ends with the file
         } else if (d == "Camera") {
@@ -855,7 +857,7 @@ private:
         } else if (d == "ObjectInstance") {
             object_instance(l, read_string(d));
         } else if (d == "MakeNamedMedium" || d == "MediumInterface" || d == "Attribute" ||
-                   d == "Option" || d == "ColorSpace" || d == "PixelFilter" || d == "Accelerator" ||
+                   d == "Option" || d == "ColorSpace" || d == "PixelFilter" ||
                    d == "TransformTimes") {
             skip_arguments();
             note(l, d, fmt::format("{} is not supported (ignored)", d));
@@ -983,6 +985,7 @@ private:
     void film(const Location& l) {
         const std::string type = read_string("Film");
         std::vector<Param> params = read_params("Film");
+        if (in_world_) fail(l, "Film after WorldBegin");
         if (type != "rgb" && type != "image" && type != "gbuffer" && type != "spectral")
             fail(l, fmt::format("Film: unknown type \"{}\" (pbrt has rgb, gbuffer, spectral; "
                                 "pbrt-v3 image)",
@@ -1012,6 +1015,7 @@ private:
     void sampler(const Location& l) {
         const std::string type = read_string("Sampler");
         std::vector<Param> params = read_params("Sampler");
+        if (in_world_) fail(l, "Sampler after WorldBegin");
         const long long spp = one_int(params, "pixelsamples", 16);
         if (spp < 1 || static_cast<double>(spp) > kMaxSamples)
             fail(l, fmt::format("Sampler: pixelsamples {} is not in [1, 1e6]", spp));
@@ -1023,16 +1027,15 @@ private:
                 fail(seed->where, "Sampler: seed must be an integer >= 0");
             seed_ = static_cast<long long>(seed->numbers[0]);
         }
-        note(l, "Sampler",
-             fmt::format("Sampler \"{}\": lensbake's own sampler is used (its "
-                         "pixelsamples and seed are read)",
-                         config::printable(type)));
+        // the sampler's type changes only the noise: lensbake's own sampler, without a note
+        (void)type;
         unused(params, "Sampler");
     }
 
     void integrator(const Location& l) {
         const std::string type = read_string("Integrator");
         std::vector<Param> params = read_params("Integrator");
+        if (in_world_) fail(l, "Integrator after WorldBegin");
         long long depth = one_int(params, "maxdepth", 5);
         if (depth < 0) fail(l, fmt::format("Integrator: maxdepth {} is negative", depth));
         if (depth > kMaxDepth) {
@@ -1133,16 +1136,18 @@ private:
             if (!p) return fallback;
             if (p->type == "texture") {
                 if (p->strings.size() != 1) wrong_count(*p, "one texture name");
-                note(p->where, what + ":roughness-texture",
-                     fmt::format("{}: a roughness texture's texels are used as the native "
-                                 "roughness (alpha = texel^2), without pbrt's remapping",
-                                 what));
-                return texture_value(*p, float_textures_, what, false);
+                const json t = texture_value(*p, float_textures_, what, false);
+                if (t.is_object())
+                    note(p->where, what + ":roughness-texture",
+                         fmt::format("{}: a roughness image's texels are used as the native "
+                                     "roughness (alpha = texel^2), without pbrt's remapping",
+                                     what));
+                return t;
             }
             if (p->type != "float" || p->numbers.size() != 1) wrong_type(*p, "one float");
             return p->numbers[0];
         };
-        const json ju = value(u ? u : r), jv = value(v ? v : r);
+        const json ju = value(u ? u : r), jv = (u || v) ? value(v ? v : r) : ju;
         if (!ju.is_number() || !jv.is_number()) return ju.is_number() ? jv : ju;
         const double ru = ju.get<double>(), rv = jv.get<double>();
         if (ru < 0.0 || rv < 0.0)
@@ -1480,12 +1485,9 @@ private:
         } else if (type == "distant") {
             glm::dvec3 irradiance = emission(params, "L", what, l);
             const double illuminance = one_float(params, "illuminance", -1.0);
-            if (illuminance > 0.0) {
-                // pbrt-v4 scales L to this illuminance; RGB colours keep their luminance ratio
-                const double y =
-                    0.2126 * irradiance.x + 0.7152 * irradiance.y + 0.0722 * irradiance.z;
-                if (y > 0.0) irradiance *= illuminance / y;
-            }
+            // pbrt-v4 multiplies by it: its photometric normalisation sees only the colour
+            // space's illuminant, not the RGB (lights.cpp, "we currently don't")
+            if (illuminance > 0.0) irradiance *= illuminance;
             const glm::dvec3 from_p = one_point(params, "from").value_or(glm::dvec3(0.0));
             const glm::dvec3 to_p = one_point(params, "to").value_or(glm::dvec3(0.0, 0.0, 1.0));
             // the native direction points toward the light: from - to
