@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
+#include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
 #include "common/image/image_io.h"
@@ -260,6 +261,16 @@ ObjectInstance "tri"
     CHECK(s["shapes"][2]["transform"]["matrix"][0] == 2.0);
     CHECK(s["shapes"][2]["transform"]["matrix"][3] == 5.0);
     CHECK(s["shapes"][3]["transform"]["matrix"][3] == 10.0);
+    // a disk: 64 sectors of one triangle each, wound to face +z as pbrt's disk does
+    const Imported disk = import_ok("WorldBegin\nShape \"disk\" \"float radius\" 2");
+    const json& d = disk.scene["meshes"][disk.scene["shapes"][0]["mesh"].get<std::string>()];
+    REQUIRE(d["indices"].size() == 64 * 3);
+    const auto vertex = [&](int i) {
+        const int k = d["indices"][i].get<int>();
+        return glm::dvec3(d["positions"][3 * k], d["positions"][3 * k + 1],
+                          d["positions"][3 * k + 2]);
+    };
+    CHECK(glm::cross(vertex(1) - vertex(0), vertex(2) - vertex(0)).z > 0.0);
     // pbrt's default material
     const std::string m = s["shapes"][0]["material"];
     CHECK(s["materials"][m] == json({{"type", "diffuse"}, {"albedo", 0.5}}));

@@ -1918,9 +1918,10 @@ private:
         for (int i = 0; i <= sectors; ++i) {
             const double phi = glm::radians(phimax) * i / sectors;
             const double c = std::cos(phi), s = std::sin(phi);
-            const double r0 = disk ? radius : radius, r1 = disk ? inner : radius;
+            // each step: the outer (disk) or lower (cylinder) vertex, then the other
+            const double r1 = disk ? inner : radius;
             const double z0 = disk ? height : zmin, z1 = disk ? height : zmax;
-            for (const auto& [r, z] : {std::pair{r0, z0}, {r1, z1}}) {
+            for (const auto& [r, z] : {std::pair{radius, z0}, {r1, z1}}) {
                 mesh.positions.insert(mesh.positions.end(), {r * c, r * s, z});
                 if (disk)
                     mesh.normals.insert(mesh.normals.end(), {0.0, 0.0, 1.0});
@@ -1928,12 +1929,11 @@ private:
                     mesh.normals.insert(mesh.normals.end(), {c, s, 0.0});
             }
             if (i == 0) continue;
+            // wound so that the disk faces +z (pbrt's disk normal) and the cylinder outward; a
+            // full disk's second triangle would have no area (its inner vertices are the centre)
             const std::int64_t a = 2 * (i - 1), b = a + 1, c2 = a + 2, d = a + 3;
-            // disk: +z faces the normal (pbrt's disk normal is +z); cylinder: outward
-            if (disk)
-                mesh.indices.insert(mesh.indices.end(), {a, c2, d, a, d, b});
-            else
-                mesh.indices.insert(mesh.indices.end(), {a, c2, d, a, d, b});
+            mesh.indices.insert(mesh.indices.end(), {a, c2, d});
+            if (!(disk && inner == 0.0)) mesh.indices.insert(mesh.indices.end(), {a, d, b});
         }
         if (!disk && zmax < zmin)
             for (std::size_t i = 0; i + 2 < mesh.indices.size(); i += 3)
