@@ -339,6 +339,21 @@ LightSource "spot" "point3 from" [0 1 0] "point3 to" [0 0 1] "float coneangle" 2
     parse(renderable.dump(), "materials.json");
 }
 
+TEST_CASE(
+    "pbrt import: file names are found beside the main file and written relative to "
+    "paths_relative_to",
+    "[render][import][pbrt]") {
+    fs::create_directories(temp_dir() / "models");
+    write("models/bunny.ply", "ply\n");
+    const std::string text =
+        "WorldBegin\nShape \"plymesh\" \"string filename\" "
+        "\"models/bunny.ply\"\n";
+    CHECK(import_ok(text).scene["shapes"][0]["file"] == "models/bunny.ply");
+    ImportOptions out_elsewhere;
+    out_elsewhere.paths_relative_to = (temp_dir() / "out").string();
+    CHECK(import_ok(text, out_elsewhere).scene["shapes"][0]["file"] == "../models/bunny.ply");
+}
+
 TEST_CASE("pbrt import: Include files are read in place; cycles and missing files are errors",
           "[render][import][pbrt]") {
     write("inc-geometry.pbrt", "Shape \"sphere\" \"float radius\" 0.5\n");
