@@ -325,6 +325,10 @@ LightSource "spot" "point3 from" [0 1 0] "point3 to" [0 0 1] "float coneangle" 2
     CHECK(material_of(5)["tint"] == json({0.9, 0.8, 0.7}));
     CHECK(material_of(6)["type"] == "emissive");
     CHECK(material_of(6)["radiance"] == json({8.0, 6.0, 4.0}));
+    // vroughness alone (a fuzzer's finding: it pointed a message at a parameter not given)
+    const Imported v_only =
+        import_ok("WorldBegin\nMaterial \"conductor\" \"float vroughness\" 0.01\nShape \"sphere\"");
+    CHECK_THAT(notes_of(v_only), Contains("scene.pbrt:2: material \"conductor\": anisotropic"));
     const json& point = s["lights"][0];
     CHECK(point["position"] == json({1.0, 2.0, -3.0}));
     const json& spot = s["lights"][1];

@@ -1144,21 +1144,23 @@ private:
                                      what));
                 return t;
             }
-            if (p->type != "float" || p->numbers.size() != 1) wrong_type(*p, "one float");
+            if (p->type != "float") wrong_type(*p, "a float or a float texture");
+            if (p->numbers.size() != 1) wrong_count(*p, "one number");
             return p->numbers[0];
         };
         const json ju = value(u ? u : r), jv = (u || v) ? value(v ? v : r) : ju;
+        const Param* given = u ? u : v ? v : r;  // where messages point
         if (!ju.is_number() || !jv.is_number()) return ju.is_number() ? jv : ju;
         const double ru = ju.get<double>(), rv = jv.get<double>();
         if (ru < 0.0 || rv < 0.0)
-            fail((u ? u : r)->where, fmt::format("{}: roughness must not be negative", what));
+            fail(given->where, fmt::format("{}: roughness must not be negative", what));
         const auto alpha_of = [&](double x) {
             if (!remap) return x;
             return v3 ? v3_roughness_to_alpha(x) : std::sqrt(x);
         };
         const double au = std::max(alpha_of(ru), 0.0), av = std::max(alpha_of(rv), 0.0);
         if (au != av)
-            note((u ? u : r)->where, what + ":anisotropic",
+            note(given->where, what + ":anisotropic",
                  fmt::format("{}: anisotropic roughness (alpha {:g} and {:g}) is rendered "
                              "isotropic, alpha sqrt(au av)",
                              what, au, av));
