@@ -208,6 +208,23 @@ WorldBegin
     CHECK(1.0 / t["focal_length_mm"].get<double>() == Approx(1.0 / 2000.0 + 1.0 / s_i));
     parse(thin.scene.dump(), "thin.json");
 
+    // the realistic camera's diaphragm is clamped to the lens's stop, as pbrt clamps it; a bad
+    // lens file is an error at its own line
+    fs::copy_file(LENSBAKE_SOURCE_DIR "/tests/data/lenses/double-gauss-50mm.dat",
+                  temp_dir() / "double-gauss-50mm.dat", fs::copy_options::overwrite_existing);
+    const Imported wide_open =
+        import_ok(R"(Camera "realistic" "string lensfile" "double-gauss-50mm.dat"
+    "float aperturediameter" 1000
+WorldBegin
+)");
+    CHECK(wide_open.scene["camera"]["aperture_mm"].get<double>() < 100.0);
+    CHECK_THAT(notes_of(wide_open), Contains("scene.pbrt:2: Camera \"realistic\": "
+                                             "aperturediameter 1000 mm is wider than the lens's "
+                                             "stop"));
+    write("broken.dat", "# a lens\n35 abc 1.5 20\n");
+    CHECK_THAT(error_of("Camera \"realistic\" \"string lensfile\" \"broken.dat\"\nWorldBegin"),
+               StartsWith("scene.pbrt:1: broken.dat:2: "));
+
     // pbrt-v3 files often mirror the camera themselves (Scale -1 1 1): then pbrt's image shows
     // world -x on the right, as the native camera does unmirrored, and the world is not mirrored
     const Imported v3 = import_ok(R"(Scale -1 1 1

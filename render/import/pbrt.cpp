@@ -30,7 +30,9 @@
 #include "common/config/scene_limits.h"
 #include "common/config/suggest.h"
 #include "common/image/image_io.h"
+#include "common/optics/lens_file.h"
 #include "common/optics/lens_text.h"
+#include "common/optics/prescription.h"
 #include "render/scene/text_fields.h"
 #include "render/volume/blackbody.h"
 
@@ -2033,9 +2035,23 @@ private:
             c["type"] = "realistic";
             c["lens"] = existing_file(find(params, "lensfile")->where, *lens, "lens file",
                                       std::uint64_t{1} << 20);
-            const double aperture = one_float(params, "aperturediameter", 1.0);
+            double aperture = one_float(params, "aperturediameter", 1.0);
             if (!(aperture > 0.0))
                 fail(l, fmt::format("{}: aperturediameter must be positive", what));
+            // pbrt clamps the diaphragm to the lens file's stop; so does the import
+            const Location lens_at = find(params, "lensfile")->where;
+            auto prescription = optics::load_lens(resolve(*lens).string());
+            if (!prescription) fail(lens_at, prescription.error());
+            if (const auto stop = optics::diaphragm_index(*prescription)) {
+                const double widest = prescription->surfaces[*stop].aperture_diameter_mm;
+                if (aperture > widest) {
+                    note(find(params, "aperturediameter")->where, "realistic:clamped",
+                         fmt::format("{}: aperturediameter {:g} mm is wider than the lens's "
+                                     "stop: {:g} mm (as pbrt clamps it)",
+                                     what, aperture, widest));
+                    aperture = widest;
+                }
+            }
             c["aperture_mm"] = aperture;
             const double focus = one_float(params, "focusdistance", 10.0);
             if (!(focus > 0.0 && focus <= config::kMaxFocus_m))
