@@ -175,6 +175,101 @@ TEST_CASE(
     CHECK_THAT(notes_of(imported), Contains("scene.pbrt:6: Film: filename"));
 }
 
+// A floor (a triangle mesh), a one-sided light above it facing down (a bilinear patch), a red
+// cube from a PLY file at pbrt +x and a blue instanced tetrahedron at -x, seen from above.
+constexpr const char* kMeshes = R"(LookAt 0 1.5 -3  0 0.3 0  0 1 0
+Camera "perspective" "float fov" 40
+Film "rgb" "integer xresolution" 32 "integer yresolution" 32
+Sampler "zsobol" "integer pixelsamples" 16
+Integrator "path" "integer maxdepth" 2
+WorldBegin
+LightSource "infinite" "rgb L" [0.05 0.05 0.05]
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [6 6 6]
+  Shape "bilinearmesh" "point3 P" [-0.5 2 -0.5  0.5 2 -0.5  -0.5 2 0.5  0.5 2 0.5]
+AttributeEnd
+Material "diffuse" "rgb reflectance" [0.5 0.5 0.5]
+Shape "trianglemesh" "point3 P" [-3 0 -3  3 0 -3  3 0 3  -3 0 3] "integer indices" [0 1 2 0 2 3]
+AttributeBegin
+  Material "diffuse" "rgb reflectance" [0.8 0.1 0.1]
+  Translate 0.4 0 0
+  Scale 0.4 0.4 0.4
+  Shape "plymesh" "string filename" "cube.ply"
+AttributeEnd
+ObjectBegin "tetra"
+  Material "diffuse" "rgb reflectance" [0.1 0.1 0.8]
+  Shape "trianglemesh" "point3 P" [0 0 0  1 0 0  0 1 0  0 0 1]
+    "integer indices" [0 2 1  0 1 3  0 3 2  1 2 3]
+ObjectEnd
+AttributeBegin
+  Translate -0.8 0 0
+  Scale 0.5 0.5 0.5
+  ObjectInstance "tetra"
+AttributeEnd
+)";
+
+// The same, natively: z negated; the floor a quad, the light a quad light facing down.
+std::string meshes_twin() {
+    const double f_mm = (24.0 / std::sqrt(2.0)) / 2.0 / std::tan(glm::radians(20.0));
+    const glm::dvec3 eye(0.0, 1.5, 3.0), target(0.0, 0.3, 0.0);
+    const glm::dvec3 forward = glm::normalize(target - eye);
+    const glm::dvec3 sensor = eye - forward * (f_mm * 1e-3);
+    return fmt::format(R"({{
+  "camera": {{"type": "pinhole", "focal_length_mm": {0:.17g}, "sensor_mm": [{1:.17g}, {1:.17g}],
+             "position": [{2:.17g}, {3:.17g}, {4:.17g}],
+             "look_at": [{5:.17g}, {6:.17g}, {7:.17g}], "up": [0, 1, 0]}},
+  "film": {{"width": 32, "height": 32, "spp": 16}},
+  "render": {{"integrator": "path", "max_depth": 2}},
+  "materials": {{"grey": {{"type": "diffuse", "albedo": 0.5}},
+                "red": {{"type": "diffuse", "albedo": [0.8, 0.1, 0.1]}},
+                "blue": {{"type": "diffuse", "albedo": [0.1, 0.1, 0.8]}}}},
+  "meshes": {{"tetra": {{"positions": [0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1],
+                       "indices": [0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3]}}}},
+  "shapes": [
+    {{"type": "quad", "corner": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6],
+     "material": "grey"}},
+    {{"type": "mesh", "file": "cube.ply", "material": "red",
+     "transform": {{"matrix": [0.4, 0, 0, 0.4,  0, 0.4, 0, 0,  0, 0, -0.4, 0,  0, 0, 0, 1]}}}},
+    {{"type": "mesh", "mesh": "tetra", "material": "blue",
+     "transform": {{"matrix": [0.5, 0, 0, -0.8,  0, 0.5, 0, 0,  0, 0, -0.5, 0,  0, 0, 0, 1]}}}}],
+  "lights": [{{"type": "environment", "radiance": 0.05}},
+             {{"type": "quad", "corner": [0.5, 2, 0.5], "edge_u": [-1, 0, 0],
+              "edge_v": [0, 0, -1], "radiance": 6}}]
+}})",
+                       f_mm, 24.0 / std::sqrt(2.0), sensor.x, sensor.y, sensor.z,
+                       sensor.x + forward.x, sensor.y + forward.y, sensor.z + forward.z);
+}
+
+TEST_CASE(
+    "pbrt import: meshes, a PLY file, an instance and a one-sided light render as their "
+    "native twin",
+    "[render][import][pbrt]") {
+    fs::copy_file(LENSBAKE_SOURCE_DIR "/tests/data/ply/cube-ascii.ply", temp_dir() / "cube.ply",
+                  fs::copy_options::overwrite_existing);
+    const Imported imported = import_ok(kMeshes);
+    CAPTURE(imported.scene.dump(2));
+    const image::Image a = render_scene(parse(imported.scene.dump(), "meshes-imported.json"));
+    const image::Image b = render_scene(parse(meshes_twin(), "meshes-twin.json"));
+    const auto rmse = image::rmse(a, b);
+    REQUIRE(rmse);
+    double mean = 0.0;
+    for (const glm::vec3& c : b.pixels) mean += (c.x + c.y + c.z) / 3.0;
+    mean /= static_cast<double>(b.pixels.size());
+    CHECK(mean > 0.01);
+    CHECK(*rmse <= 0.05 * mean);
+    // the red cube (pbrt +x) on the right, the blue tetrahedron on the left
+    CHECK(red_minus_blue(a, true) > 0.0);
+    CHECK(red_minus_blue(a, false) < 0.0);
+    // the light is one-sided: turned to face up (ReverseOrientation), it leaves the floor dark
+    std::string flipped = kMeshes;
+    flipped.insert(flipped.find("  AreaLightSource"), "  ReverseOrientation\n");
+    const image::Image up = render_scene(parse(import_ok(flipped).scene.dump(), "flipped.json"));
+    double mean_up = 0.0;
+    for (const glm::vec3& c : up.pixels) mean_up += (c.x + c.y + c.z) / 3.0;
+    mean_up /= static_cast<double>(up.pixels.size());
+    CHECK(mean_up < 0.5 * mean);
+}
+
 TEST_CASE("pbrt import: perspective cameras, fov on the shorter axis, and the thin lens",
           "[render][import][pbrt]") {
     const Imported wide = import_ok(R"(LookAt 1 2 3  1 2 4  0 1 0
