@@ -579,6 +579,16 @@ TEST_CASE(
               return n.find("MakeNamedMedium") != std::string::npos;
           }) == 1);
 
+    // the interface material bounds media: its shapes are left out, with one note
+    const Imported bounds = import_ok(
+        "WorldBegin\n"
+        "MakeNamedMaterial \"edge\" \"string type\" \"interface\"\n"
+        "NamedMaterial \"edge\"\nShape \"sphere\"\n"
+        "Material \"interface\"\nShape \"sphere\"\n");
+    CHECK(bounds.scene["shapes"].empty());
+    CHECK_THAT(notes_of(bounds), Contains("scene.pbrt:2: the \"interface\" material (a medium "
+                                          "boundary): its shapes are left out (2 times)"));
+
     ImportOptions strict;
     strict.strict = true;
     CHECK_THAT(error_of(text, strict),

@@ -181,7 +181,7 @@ struct InstanceShape {
     std::string file;     // plymesh: the mesh file
     double radius = 0.0;  // a sphere
     std::string material;
-    glm::dmat4 object_to_instance{1.0};
+    glm::dmat4 instance_from_object{1.0};
     Location where;
 };
 
@@ -193,14 +193,14 @@ struct ObjectDefinition {
 struct AreaLight {
     glm::dvec3 radiance{0.0};
     bool two_sided = false;
-    Location where;
 };
 
 struct GraphicsState {
     glm::dmat4 ctm{1.0};  // pbrt: the current transform (world from object)
     bool reverse_orientation = false;
-    std::string material;  // a native material name; empty: pbrt's default
-    Location material_where;
+    // a native material name, "named:NAME" (resolved at the end), the interface marker, or
+    // empty: pbrt's default
+    std::string material;
     std::optional<AreaLight> area_light;
 };
 
@@ -211,7 +211,6 @@ struct TextureInfo {
     std::string file;       // native path
     std::string decoding;   // "srgb" or "linear"
     bool supported = true;
-    Location where;
 };
 
 class Importer {
@@ -824,14 +823,12 @@ private:
             if (!in_world_) fail(l, "Material before WorldBegin");
             const json m = material(l, type, params);
             state_.material = m.is_null() ? std::string(kInterface) : add_material(m, l);
-            state_.material_where = l;
         } else if (d == "MakeNamedMaterial") {
             make_named_material(l);
         } else if (d == "NamedMaterial") {
             const std::string name = read_string(d);
             if (!in_world_) fail(l, "NamedMaterial before WorldBegin");
             state_.material = "named:" + name;
-            state_.material_where = l;
             named_material_uses_.emplace(name, l);
         } else if (d == "Texture") {
             texture(l);
@@ -1306,6 +1303,8 @@ private:
                     note(p->where, std::string("coatedconductor:") + key,
                          fmt::format("{}: {} is not modelled", what, key));
         } else if (type == "interface") {
+            note(l, "interface",
+                 "the \"interface\" material (a medium boundary): its shapes are left out");
             return nullptr;
         } else {
             // pbrt-v4's other materials and pbrt-v3's
@@ -1376,7 +1375,6 @@ private:
         const std::string what =
             fmt::format("Texture \"{}\" \"{}\"", config::printable(name), config::printable(type));
         TextureInfo t;
-        t.where = l;
         if (type == "imagemap") {
             const std::optional<std::string> file = one_string(params, "filename");
             if (!file) fail(l, fmt::format("{}: no \"string filename\"", what));
@@ -1577,7 +1575,6 @@ private:
             fail(l, fmt::format("AreaLightSource: unknown type \"{}\" (pbrt has diffuse)",
                                 config::printable(type)));
         AreaLight a;
-        a.where = l;
         a.radiance = emission(params, "L", "AreaLightSource \"diffuse\"", l);
         a.two_sided = one_bool(params, "twosided", false);
         if (Param* p = find(params, "power"))
@@ -1665,12 +1662,8 @@ private:
         }
         unused(params, what);
 
-        if (state_.material == kInterface) {
-            note(l, "interface",
-                 "a shape with the \"interface\" material (a medium boundary) "
-                 "is left out");
-            return;
-        }
+        if (state_.material == kInterface) return;  // noted where the material was made
+
         s.material = current_material(l);
         if (state_.reverse_orientation && !is_mesh)
             note(l, "reverse:sphere",
@@ -1697,7 +1690,7 @@ private:
             if (!mesh.uvs.empty()) j["uvs"] = mesh.uvs;
             meshes_[s.mesh] = std::move(j);
         }
-        s.object_to_instance = state_.ctm;
+        s.instance_from_object = state_.ctm;
         if (current_object_) {
             if (state_.area_light)
                 note(l, "instance:area",
@@ -1766,7 +1759,7 @@ private:
         if (shapes_.size() >= kMaxShapes)
             fail(s.where,
                  fmt::format("more than {} shapes (instances count once each)", kMaxShapes));
-        const glm::dmat4 m = native_from_object(world_from_instance * s.object_to_instance);
+        const glm::dmat4 m = native_from_object(world_from_instance * s.instance_from_object);
         if (s.mesh.empty() && s.file.empty()) {
             // a sphere stays a sphere under a similarity (rotation, mirror, uniform scale)
             const glm::dmat3 a(m);
@@ -1958,11 +1951,9 @@ private:
         for (json& shape : shapes_) {
             const std::string m = shape["material"];
             if (m.rfind("named:", 0) != 0) continue;
-            const std::string& native = named_materials_[m.substr(6)].first;
-            if (native == kInterface) continue;
-            shape["material"] = native;
+            shape["material"] = named_materials_[m.substr(6)].first;
         }
-        json shapes = json::array();
+        json shapes = json::array();  // without those of the interface material (noted)
         for (json& shape : shapes_)
             if (shape["material"] != std::string(kInterface)) shapes.push_back(std::move(shape));
 
