@@ -579,6 +579,9 @@ TEST_CASE(
               return n.find("MakeNamedMedium") != std::string::npos;
           }) == 1);
 
+    // a UTF-8 byte order mark is not a directive
+    CHECK(import_ok("\xEF\xBB\xBFWorldBegin\nShape \"sphere\"").scene["shapes"].size() == 1);
+
     // the interface material bounds media: its shapes are left out, with one note
     const Imported bounds = import_ok(
         "WorldBegin\n"

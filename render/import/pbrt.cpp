@@ -260,6 +260,7 @@ private:
     }
 
     void push_source(std::string text, const std::string& name) {
+        if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a UTF-8 byte order mark
         sources_.push_back({name, std::move(text)});
         frames_.push_back({static_cast<int>(sources_.size()) - 1, 0, 1});
         std::error_code ec;
