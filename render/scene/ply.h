@@ -1,16 +1,22 @@
 #pragma once
-// Triangle meshes from PLY files (Stanford polygon files, ASCII and binary, either byte order),
-// read by Assimp's PLY loader (Debian's libassimp-dev). What lensbake takes from a file: the
-// `vertex` element's x, y, z (and nx, ny, nz when it has them; u, v or s, t or texture_u,
-// texture_v as its uv), and the `face` element's vertex index lists (polygons are triangulated).
-// Other elements and properties (colours, edges, materials) are ignored. Vertex normals are the
+// Triangle meshes from PLY files (Stanford polygon files, ASCII and binary, either byte order).
+// What lensbake takes from a file: the `vertex` element's x, y, z (and nx, ny, nz when it has
+// them; u, v or s, t or texture_u, texture_v as its uv), and the `face` element's vertex index
+// lists (polygons triangulated as OBJ faces are, faces of fewer than 3 corners dropped). Other
+// elements and properties (colours, edges, materials) are read past. Vertex normals are the
 // file's when it has them, else area-weighted face normals (compute_vertex_normals).
 //
-// Before Assimp sees a byte, the header is read and checked here: the `ply` magic line, a
-// known format, every element's count against what the file's size can hold (an "element vertex
-// 4000000000" in a 1 kB file is refused instead of allocated), a vertex element with x, y and z,
-// a face element with a vertex index list. After it, every position must be finite and every
-// index name a vertex. Errors: "path: message" or "path:line: message" (header lines).
+// lensbake reads PLY itself. Debian has no PLY library of its own; Assimp reads PLY, but its
+// loader reached an assertion (an abort) on a truncated file, and its libdraco dependency exports
+// a second copy of tinygltf's symbols, which took the place of libtinygltf's in `render` and made
+// the glTF importer free an invalid pointer. The format is small: a text header and a body of
+// values whose layout the header gives.
+//
+// Checked: the `ply` magic line, a known format, every element's count against what the file's
+// size can hold (an "element vertex 4000000000" in a 1 kB file is refused before anything is
+// allocated), a vertex element with x, y and z, a face element with a vertex index list; then
+// every value present (a number of its kind, in ASCII), every position finite and every index
+// naming a vertex. Errors: "path: message" or "path:line: message" (header lines, ASCII bodies).
 
 #include <cstddef>
 #include <string>

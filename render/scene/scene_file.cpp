@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -12,6 +13,7 @@
 
 #include "common/config/printable.h"
 #include "common/config/scene_limits.h"
+#include "render/import/gltf.h"
 #include "render/scene/ply.h"
 #include "render/texture/environment_map.h"
 #include "render/texture/image_texture.h"
@@ -44,6 +46,9 @@ struct Reader {
     std::string dir;                          // the scene file's folder
     std::map<std::string, int> mesh_of_file;  // resolved path -> Scene::meshes index
     TextureCache texture_cache;               // each (file, decoding) read once
+    GltfFiles gltf_files;                     // each glTF file parsed once
+    // (glTF file's key, mesh, primitive) -> Scene::meshes index
+    std::map<std::tuple<std::string, int, int>, int> mesh_of_gltf_primitive;
     std::string error;
 
     // The Scene::textures index of an image file (read on its first use).
@@ -52,6 +57,30 @@ struct Reader {
         auto loaded = texture_cache.load(path, decoding);
         if (!loaded) {
             f.fail(key, loaded.error());
+            return -1;
+        }
+        for (std::size_t i = 0; i < scene.textures.size(); ++i)
+            if (scene.textures[i] == *loaded) return static_cast<int>(i);
+        scene.textures.push_back(*loaded);
+        return static_cast<int>(scene.textures.size()) - 1;
+    }
+
+    // The texture of {"texture": FILE, ...}: the image file, or with "gltf_image": I the glTF
+    // file's images[I] (render/import/gltf.h).
+    int texture_file(JsonFields& t, const std::string& file, TextureDecoding decoding) {
+        if (!t.has("gltf_image")) return texture_index(t, "texture", file, decoding);
+        const int image = t.integer("gltf_image", 0, 0, std::numeric_limits<int>::max());
+        if (!t.ok()) return -1;
+        auto gltf = gltf_files.load(file);
+        if (!gltf) {
+            t.fail("texture", gltf.error());
+            return -1;
+        }
+        auto loaded = texture_cache.load_embedded(GltfFiles::key(file), image, decoding, [&] {
+            return load_gltf_image(**gltf, image, decoding);
+        });
+        if (!loaded) {
+            t.fail("gltf_image", loaded.error());
             return -1;
         }
         for (std::size_t i = 0; i < scene.textures.size(); ++i)
@@ -80,7 +109,7 @@ struct Reader {
             ref.scale = glm::dvec3(t.fraction("scale", 1.0));
             ref.channel = t.integer("channel", 0, 0, 2);
         }
-        if (t.ok()) ref.map = texture_index(t, "texture", file, decoding);
+        if (t.ok()) ref.map = texture_file(t, file, decoding);
         if (!set_error(t.finish())) ref.map = -1;
         return ref;
     }
@@ -115,7 +144,7 @@ struct Reader {
         if (is_object(f, "normal_map")) {
             JsonFields t = f.object("normal_map");
             const std::string file = t.required_file("texture", dir);
-            if (t.ok()) m.normal_map = texture_index(t, "texture", file, TextureDecoding::linear);
+            if (t.ok()) m.normal_map = texture_file(t, file, TextureDecoding::linear);
             set_error(t.finish());
             return;
         }
@@ -373,7 +402,7 @@ struct Reader {
         for (std::size_t i = 0; i < v->size(); ++i) {
             const json& x = (*v)[i];
             const bool good = std::is_integral_v<T>
-                                  ? x.is_number_unsigned() &&
+                                  ? x.is_number_integer() && x.get<std::int64_t>() >= 0 &&
                                         x.get<std::uint64_t>() <= std::numeric_limits<T>::max()
                                   : x.is_number() && std::isfinite(x.get<double>()) &&
                                         std::abs(x.get<double>()) <= kMaxCoordinate_m;
@@ -460,6 +489,7 @@ struct Reader {
         }
         const std::string path = f.required_file("file", dir);
         if (!f.ok()) return 0;
+        if (f.has("gltf_mesh") || f.has("gltf_primitive")) return gltf_primitive(f, path);
         if (auto it = mesh_of_file.find(path); it != mesh_of_file.end()) return it->second;
         auto loaded = is_ply_file(path) ? load_ply(path) : load_obj(path);
         if (!loaded) {
@@ -469,6 +499,32 @@ struct Reader {
         const int index = static_cast<int>(scene.meshes.size());
         scene.meshes.push_back(std::move(*loaded));
         mesh_of_file.emplace(path, index);
+        return index;
+    }
+
+    // {"file": FILE, "gltf_mesh": M, "gltf_primitive": P}: a glTF file's
+    // meshes[M].primitives[P], loaded once however many shapes name it.
+    int gltf_primitive(JsonFields& f, const std::string& path) {
+        const int max = std::numeric_limits<int>::max();
+        const int mesh_index = f.integer("gltf_mesh", 0, 0, max);
+        const int primitive = f.integer("gltf_primitive", 0, 0, max);
+        if (!f.ok()) return 0;
+        auto gltf = gltf_files.load(path);
+        if (!gltf) {
+            f.fail("file", gltf.error());
+            return 0;
+        }
+        const auto key = std::make_tuple(GltfFiles::key(path), mesh_index, primitive);
+        if (auto it = mesh_of_gltf_primitive.find(key); it != mesh_of_gltf_primitive.end())
+            return it->second;
+        auto loaded = load_gltf_primitive(**gltf, mesh_index, primitive);
+        if (!loaded) {
+            f.fail(f.has("gltf_mesh") ? "gltf_mesh" : "gltf_primitive", loaded.error());
+            return 0;
+        }
+        const int index = static_cast<int>(scene.meshes.size());
+        scene.meshes.push_back(std::move(*loaded));
+        mesh_of_gltf_primitive.emplace(key, index);
         return index;
     }
 
@@ -1067,6 +1123,10 @@ tl::expected<Scene, std::string> parse_scene(std::string_view text, const std::s
     auto parsed = config::parse_json(text, file);
     if (!parsed) return tl::unexpected(parsed.error());
     return read_scene(*parsed, file);
+}
+
+tl::expected<Scene, std::string> parse_scene_json(const json& root, const std::string& file) {
+    return read_scene(root, file);
 }
 
 tl::expected<Scene, std::string> load_scene(const std::string& path) {
