@@ -805,7 +805,8 @@ private:
         } else if (d == "WorldBegin") {
             world_begin(l);
         } else if (d == "Accelerator") {
-            skip_arguments();  // how pbrt builds its BVH: nothing of the image
+            skip_arguments();  // how pbrt builds its BVH: nothing of the image, but not read
+            note(l, d, "Accelerator is not used (lensbake builds its own BVH)");
         } else if (d == "WorldEnd") {
             // pbrt-v3's end of the scene; pbrt-v4 ends with the file
         } else if (d == "Camera") {
@@ -1027,8 +1028,10 @@ private:
                 fail(seed->where, "Sampler: seed must be an integer >= 0");
             seed_ = static_cast<long long>(seed->numbers[0]);
         }
-        // the sampler's type changes only the noise: lensbake's own sampler, without a note
-        (void)type;
+        note(l, "Sampler",
+             fmt::format("Sampler \"{}\": lensbake's own sampler is used (its pixelsamples and "
+                         "seed are read)",
+                         config::printable(type)));
         unused(params, "Sampler");
     }
 
