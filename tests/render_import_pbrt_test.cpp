@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 #include <catch2/catch.hpp>
+#include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
 #include "common/image/image_io.h"
@@ -174,6 +175,101 @@ TEST_CASE(
     CHECK_THAT(notes_of(imported), Contains("scene.pbrt:6: Film: filename"));
 }
 
+// A floor (a triangle mesh), a one-sided light above it facing down (a bilinear patch), a red
+// cube from a PLY file at pbrt +x and a blue instanced tetrahedron at -x, seen from above.
+constexpr const char* kMeshes = R"(LookAt 0 1.5 -3  0 0.3 0  0 1 0
+Camera "perspective" "float fov" 40
+Film "rgb" "integer xresolution" 32 "integer yresolution" 32
+Sampler "zsobol" "integer pixelsamples" 16
+Integrator "path" "integer maxdepth" 2
+WorldBegin
+LightSource "infinite" "rgb L" [0.05 0.05 0.05]
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [6 6 6]
+  Shape "bilinearmesh" "point3 P" [-0.5 2 -0.5  0.5 2 -0.5  -0.5 2 0.5  0.5 2 0.5]
+AttributeEnd
+Material "diffuse" "rgb reflectance" [0.5 0.5 0.5]
+Shape "trianglemesh" "point3 P" [-3 0 -3  3 0 -3  3 0 3  -3 0 3] "integer indices" [0 1 2 0 2 3]
+AttributeBegin
+  Material "diffuse" "rgb reflectance" [0.8 0.1 0.1]
+  Translate 0.4 0 0
+  Scale 0.4 0.4 0.4
+  Shape "plymesh" "string filename" "cube.ply"
+AttributeEnd
+ObjectBegin "tetra"
+  Material "diffuse" "rgb reflectance" [0.1 0.1 0.8]
+  Shape "trianglemesh" "point3 P" [0 0 0  1 0 0  0 1 0  0 0 1]
+    "integer indices" [0 2 1  0 1 3  0 3 2  1 2 3]
+ObjectEnd
+AttributeBegin
+  Translate -0.8 0 0
+  Scale 0.5 0.5 0.5
+  ObjectInstance "tetra"
+AttributeEnd
+)";
+
+// The same, natively: z negated; the floor a quad, the light a quad light facing down.
+std::string meshes_twin() {
+    const double f_mm = (24.0 / std::sqrt(2.0)) / 2.0 / std::tan(glm::radians(20.0));
+    const glm::dvec3 eye(0.0, 1.5, 3.0), target(0.0, 0.3, 0.0);
+    const glm::dvec3 forward = glm::normalize(target - eye);
+    const glm::dvec3 sensor = eye - forward * (f_mm * 1e-3);
+    return fmt::format(R"({{
+  "camera": {{"type": "pinhole", "focal_length_mm": {0:.17g}, "sensor_mm": [{1:.17g}, {1:.17g}],
+             "position": [{2:.17g}, {3:.17g}, {4:.17g}],
+             "look_at": [{5:.17g}, {6:.17g}, {7:.17g}], "up": [0, 1, 0]}},
+  "film": {{"width": 32, "height": 32, "spp": 16}},
+  "render": {{"integrator": "path", "max_depth": 2}},
+  "materials": {{"grey": {{"type": "diffuse", "albedo": 0.5}},
+                "red": {{"type": "diffuse", "albedo": [0.8, 0.1, 0.1]}},
+                "blue": {{"type": "diffuse", "albedo": [0.1, 0.1, 0.8]}}}},
+  "meshes": {{"tetra": {{"positions": [0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1],
+                       "indices": [0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3]}}}},
+  "shapes": [
+    {{"type": "quad", "corner": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6],
+     "material": "grey"}},
+    {{"type": "mesh", "file": "cube.ply", "material": "red",
+     "transform": {{"matrix": [0.4, 0, 0, 0.4,  0, 0.4, 0, 0,  0, 0, -0.4, 0,  0, 0, 0, 1]}}}},
+    {{"type": "mesh", "mesh": "tetra", "material": "blue",
+     "transform": {{"matrix": [0.5, 0, 0, -0.8,  0, 0.5, 0, 0,  0, 0, -0.5, 0,  0, 0, 0, 1]}}}}],
+  "lights": [{{"type": "environment", "radiance": 0.05}},
+             {{"type": "quad", "corner": [0.5, 2, 0.5], "edge_u": [-1, 0, 0],
+              "edge_v": [0, 0, -1], "radiance": 6}}]
+}})",
+                       f_mm, 24.0 / std::sqrt(2.0), sensor.x, sensor.y, sensor.z,
+                       sensor.x + forward.x, sensor.y + forward.y, sensor.z + forward.z);
+}
+
+TEST_CASE(
+    "pbrt import: meshes, a PLY file, an instance and a one-sided light render as their "
+    "native twin",
+    "[render][import][pbrt]") {
+    fs::copy_file(LENSBAKE_SOURCE_DIR "/tests/data/ply/cube-ascii.ply", temp_dir() / "cube.ply",
+                  fs::copy_options::overwrite_existing);
+    const Imported imported = import_ok(kMeshes);
+    CAPTURE(imported.scene.dump(2));
+    const image::Image a = render_scene(parse(imported.scene.dump(), "meshes-imported.json"));
+    const image::Image b = render_scene(parse(meshes_twin(), "meshes-twin.json"));
+    const auto rmse = image::rmse(a, b);
+    REQUIRE(rmse);
+    double mean = 0.0;
+    for (const glm::vec3& c : b.pixels) mean += (c.x + c.y + c.z) / 3.0;
+    mean /= static_cast<double>(b.pixels.size());
+    CHECK(mean > 0.01);
+    CHECK(*rmse <= 0.05 * mean);
+    // the red cube (pbrt +x) on the right, the blue tetrahedron on the left
+    CHECK(red_minus_blue(a, true) > 0.0);
+    CHECK(red_minus_blue(a, false) < 0.0);
+    // the light is one-sided: turned to face up (ReverseOrientation), it leaves the floor dark
+    std::string flipped = kMeshes;
+    flipped.insert(flipped.find("  AreaLightSource"), "  ReverseOrientation\n");
+    const image::Image up = render_scene(parse(import_ok(flipped).scene.dump(), "flipped.json"));
+    double mean_up = 0.0;
+    for (const glm::vec3& c : up.pixels) mean_up += (c.x + c.y + c.z) / 3.0;
+    mean_up /= static_cast<double>(up.pixels.size());
+    CHECK(mean_up < 0.5 * mean);
+}
+
 TEST_CASE("pbrt import: perspective cameras, fov on the shorter axis, and the thin lens",
           "[render][import][pbrt]") {
     const Imported wide = import_ok(R"(LookAt 1 2 3  1 2 4  0 1 0
@@ -206,6 +302,36 @@ WorldBegin
     CHECK(t["focus_m"].get<double>() == Approx(2.0 + s_i * 1e-3));
     CHECK(1.0 / t["focal_length_mm"].get<double>() == Approx(1.0 / 2000.0 + 1.0 / s_i));
     parse(thin.scene.dump(), "thin.json");
+
+    // the realistic camera's diaphragm is clamped to the lens's stop, as pbrt clamps it; a bad
+    // lens file is an error at its own line
+    fs::copy_file(LENSBAKE_SOURCE_DIR "/tests/data/lenses/double-gauss-50mm.dat",
+                  temp_dir() / "double-gauss-50mm.dat", fs::copy_options::overwrite_existing);
+    const Imported wide_open =
+        import_ok(R"(Camera "realistic" "string lensfile" "double-gauss-50mm.dat"
+    "float aperturediameter" 1000
+WorldBegin
+)");
+    CHECK(wide_open.scene["camera"]["aperture_mm"].get<double>() < 100.0);
+    CHECK_THAT(notes_of(wide_open), Contains("scene.pbrt:2: Camera \"realistic\": "
+                                             "aperturediameter 1000 mm is wider than the lens's "
+                                             "stop"));
+    write("broken.dat", "# a lens\n35 abc 1.5 20\n");
+    CHECK_THAT(error_of("Camera \"realistic\" \"string lensfile\" \"broken.dat\"\nWorldBegin"),
+               StartsWith("scene.pbrt:1: broken.dat:2: "));
+
+    // pbrt-v3 files often mirror the camera themselves (Scale -1 1 1): then pbrt's image shows
+    // world -x on the right, as the native camera does unmirrored, and the world is not mirrored
+    const Imported v3 = import_ok(R"(Scale -1 1 1
+LookAt 0 0 -5  0 0 0  0 1 0
+Camera "perspective"
+WorldBegin
+Translate 1 0 2
+Shape "sphere"
+)");
+    CHECK(v3.scene["camera"]["look_at"][2].get<double>() >
+          v3.scene["camera"]["position"][2].get<double>());
+    CHECK(v3.scene["shapes"][0]["center"] == json({1.0, 0.0, 2.0}));
 }
 
 TEST_CASE("pbrt import: meshes, instances, transforms and ReverseOrientation",
@@ -247,6 +373,16 @@ ObjectInstance "tri"
     CHECK(s["shapes"][2]["transform"]["matrix"][0] == 2.0);
     CHECK(s["shapes"][2]["transform"]["matrix"][3] == 5.0);
     CHECK(s["shapes"][3]["transform"]["matrix"][3] == 10.0);
+    // a disk: 64 sectors of one triangle each, wound to face +z as pbrt's disk does
+    const Imported disk = import_ok("WorldBegin\nShape \"disk\" \"float radius\" 2");
+    const json& d = disk.scene["meshes"][disk.scene["shapes"][0]["mesh"].get<std::string>()];
+    REQUIRE(d["indices"].size() == 64 * 3);
+    const auto vertex = [&](int i) {
+        const int k = d["indices"][i].get<int>();
+        return glm::dvec3(d["positions"][3 * k], d["positions"][3 * k + 1],
+                          d["positions"][3 * k + 2]);
+    };
+    CHECK(glm::cross(vertex(1) - vertex(0), vertex(2) - vertex(0)).z > 0.0);
     // pbrt's default material
     const std::string m = s["shapes"][0]["material"];
     CHECK(s["materials"][m] == json({{"type", "diffuse"}, {"albedo", 0.5}}));
@@ -301,6 +437,10 @@ LightSource "spot" "point3 from" [0 1 0] "point3 to" [0 0 1] "float coneangle" 2
     CHECK(material_of(5)["tint"] == json({0.9, 0.8, 0.7}));
     CHECK(material_of(6)["type"] == "emissive");
     CHECK(material_of(6)["radiance"] == json({8.0, 6.0, 4.0}));
+    // vroughness alone (a fuzzer's finding: it pointed a message at a parameter not given)
+    const Imported v_only =
+        import_ok("WorldBegin\nMaterial \"conductor\" \"float vroughness\" 0.01\nShape \"sphere\"");
+    CHECK_THAT(notes_of(v_only), Contains("scene.pbrt:2: material \"conductor\": anisotropic"));
     const json& point = s["lights"][0];
     CHECK(point["position"] == json({1.0, 2.0, -3.0}));
     const json& spot = s["lights"][1];
@@ -313,6 +453,21 @@ LightSource "spot" "point3 from" [0 1 0] "point3 to" [0 0 1] "float coneangle" 2
     json renderable = s;
     renderable["materials"][s["shapes"][3]["material"].get<std::string>()]["albedo"] = 0.5;
     parse(renderable.dump(), "materials.json");
+}
+
+TEST_CASE(
+    "pbrt import: file names are found beside the main file and written relative to "
+    "paths_relative_to",
+    "[render][import][pbrt]") {
+    fs::create_directories(temp_dir() / "models");
+    write("models/bunny.ply", "ply\n");
+    const std::string text =
+        "WorldBegin\nShape \"plymesh\" \"string filename\" "
+        "\"models/bunny.ply\"\n";
+    CHECK(import_ok(text).scene["shapes"][0]["file"] == "models/bunny.ply");
+    ImportOptions out_elsewhere;
+    out_elsewhere.paths_relative_to = (temp_dir() / "out").string();
+    CHECK(import_ok(text, out_elsewhere).scene["shapes"][0]["file"] == "../models/bunny.ply");
 }
 
 TEST_CASE("pbrt import: Include files are read in place; cycles and missing files are errors",
@@ -388,6 +543,9 @@ TEST_CASE("pbrt import: bad input is an error naming file and line", "[render][i
          "\"radius\" has no value"},
         {"WorldBegin\nShape \"sphere\" \"radius\" 1",
          "scene.pbrt:2: Shape: expected a parameter \"type name\", got \"radius\""},
+        {"WorldBegin\nFilm \"rgb\"", "scene.pbrt:2: Film after WorldBegin"},
+        {"WorldBegin\nShape \"plymesh\" \"string filename\" \"\xff.ply\"",
+         "scene.pbrt:2: the file name \"\\xff.ply\" is not UTF-8"},
     };
     for (const Case& c : cases) {
         CAPTURE(c.text);
@@ -421,6 +579,19 @@ TEST_CASE(
               return n.find("MakeNamedMedium") != std::string::npos;
           }) == 1);
 
+    // a UTF-8 byte order mark is not a directive
+    CHECK(import_ok("\xEF\xBB\xBFWorldBegin\nShape \"sphere\"").scene["shapes"].size() == 1);
+
+    // the interface material bounds media: its shapes are left out, with one note
+    const Imported bounds = import_ok(
+        "WorldBegin\n"
+        "MakeNamedMaterial \"edge\" \"string type\" \"interface\"\n"
+        "NamedMaterial \"edge\"\nShape \"sphere\"\n"
+        "Material \"interface\"\nShape \"sphere\"\n");
+    CHECK(bounds.scene["shapes"].empty());
+    CHECK_THAT(notes_of(bounds), Contains("scene.pbrt:2: the \"interface\" material (a medium "
+                                          "boundary): its shapes are left out (2 times)"));
+
     ImportOptions strict;
     strict.strict = true;
     CHECK_THAT(error_of(text, strict),
@@ -428,15 +599,15 @@ TEST_CASE(
                           "strict import)"));
 }
 
-TEST_CASE("pbrt import: the seeds of the fuzzer import or fail cleanly", "[render][import][pbrt]") {
+TEST_CASE("pbrt import: the seeds of the fuzzer import", "[render][import][pbrt]") {
     int seeds = 0;
     for (const auto& entry : fs::directory_iterator(LENSBAKE_SOURCE_DIR "/tests/data/pbrt")) {
         if (entry.path().extension() != ".pbrt") continue;
         ++seeds;
         CAPTURE(entry.path().string());
+        // every seed is a valid scene (the fuzzer mutates them from there)
         auto r = import_pbrt(entry.path().string(), {});
-        if (r) continue;
-        CHECK_THAT(r.error(), StartsWith(entry.path().string()));
+        CHECK((r ? std::string() : r.error()) == "");
     }
     CHECK(seeds >= 3);
 }

@@ -30,7 +30,9 @@
 #include "common/config/scene_limits.h"
 #include "common/config/suggest.h"
 #include "common/image/image_io.h"
+#include "common/optics/lens_file.h"
 #include "common/optics/lens_text.h"
+#include "common/optics/prescription.h"
 #include "render/scene/text_fields.h"
 #include "render/volume/blackbody.h"
 
@@ -179,7 +181,7 @@ struct InstanceShape {
     std::string file;     // plymesh: the mesh file
     double radius = 0.0;  // a sphere
     std::string material;
-    glm::dmat4 object_to_instance{1.0};
+    glm::dmat4 instance_from_object{1.0};
     Location where;
 };
 
@@ -191,14 +193,14 @@ struct ObjectDefinition {
 struct AreaLight {
     glm::dvec3 radiance{0.0};
     bool two_sided = false;
-    Location where;
 };
 
 struct GraphicsState {
     glm::dmat4 ctm{1.0};  // pbrt: the current transform (world from object)
     bool reverse_orientation = false;
-    std::string material;  // a native material name; empty: pbrt's default
-    Location material_where;
+    // a native material name, "named:NAME" (resolved at the end), the interface marker, or
+    // empty: pbrt's default
+    std::string material;
     std::optional<AreaLight> area_light;
 };
 
@@ -209,7 +211,6 @@ struct TextureInfo {
     std::string file;       // native path
     std::string decoding;   // "srgb" or "linear"
     bool supported = true;
-    Location where;
 };
 
 class Importer {
@@ -259,6 +260,7 @@ private:
     }
 
     void push_source(std::string text, const std::string& name) {
+        if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a UTF-8 byte order mark
         sources_.push_back({name, std::move(text)});
         frames_.push_back({static_cast<int>(sources_.size()) - 1, 0, 1});
         std::error_code ec;
@@ -802,6 +804,9 @@ private:
             include(l, read_string(d));
         } else if (d == "WorldBegin") {
             world_begin(l);
+        } else if (d == "Accelerator") {
+            skip_arguments();  // how pbrt builds its BVH: nothing of the image, but not read
+            note(l, d, "Accelerator is not used (lensbake builds its own BVH)");
         } else if (d == "WorldEnd") {
             // pbrt-v3's end of the scene; pbrt-v4 ends with the file
         } else if (d == "Camera") {
@@ -820,14 +825,12 @@ private:
             if (!in_world_) fail(l, "Material before WorldBegin");
             const json m = material(l, type, params);
             state_.material = m.is_null() ? std::string(kInterface) : add_material(m, l);
-            state_.material_where = l;
         } else if (d == "MakeNamedMaterial") {
             make_named_material(l);
         } else if (d == "NamedMaterial") {
             const std::string name = read_string(d);
             if (!in_world_) fail(l, "NamedMaterial before WorldBegin");
             state_.material = "named:" + name;
-            state_.material_where = l;
             named_material_uses_.emplace(name, l);
         } else if (d == "Texture") {
             texture(l);
@@ -855,7 +858,7 @@ private:
         } else if (d == "ObjectInstance") {
             object_instance(l, read_string(d));
         } else if (d == "MakeNamedMedium" || d == "MediumInterface" || d == "Attribute" ||
-                   d == "Option" || d == "ColorSpace" || d == "PixelFilter" || d == "Accelerator" ||
+                   d == "Option" || d == "ColorSpace" || d == "PixelFilter" ||
                    d == "TransformTimes") {
             skip_arguments();
             note(l, d, fmt::format("{} is not supported (ignored)", d));
@@ -983,6 +986,7 @@ private:
     void film(const Location& l) {
         const std::string type = read_string("Film");
         std::vector<Param> params = read_params("Film");
+        if (in_world_) fail(l, "Film after WorldBegin");
         if (type != "rgb" && type != "image" && type != "gbuffer" && type != "spectral")
             fail(l, fmt::format("Film: unknown type \"{}\" (pbrt has rgb, gbuffer, spectral; "
                                 "pbrt-v3 image)",
@@ -1012,6 +1016,7 @@ private:
     void sampler(const Location& l) {
         const std::string type = read_string("Sampler");
         std::vector<Param> params = read_params("Sampler");
+        if (in_world_) fail(l, "Sampler after WorldBegin");
         const long long spp = one_int(params, "pixelsamples", 16);
         if (spp < 1 || static_cast<double>(spp) > kMaxSamples)
             fail(l, fmt::format("Sampler: pixelsamples {} is not in [1, 1e6]", spp));
@@ -1024,8 +1029,8 @@ private:
             seed_ = static_cast<long long>(seed->numbers[0]);
         }
         note(l, "Sampler",
-             fmt::format("Sampler \"{}\": lensbake's own sampler is used (its "
-                         "pixelsamples and seed are read)",
+             fmt::format("Sampler \"{}\": lensbake's own sampler is used (its pixelsamples and "
+                         "seed are read)",
                          config::printable(type)));
         unused(params, "Sampler");
     }
@@ -1033,6 +1038,7 @@ private:
     void integrator(const Location& l) {
         const std::string type = read_string("Integrator");
         std::vector<Param> params = read_params("Integrator");
+        if (in_world_) fail(l, "Integrator after WorldBegin");
         long long depth = one_int(params, "maxdepth", 5);
         if (depth < 0) fail(l, fmt::format("Integrator: maxdepth {} is negative", depth));
         if (depth > kMaxDepth) {
@@ -1133,27 +1139,31 @@ private:
             if (!p) return fallback;
             if (p->type == "texture") {
                 if (p->strings.size() != 1) wrong_count(*p, "one texture name");
-                note(p->where, what + ":roughness-texture",
-                     fmt::format("{}: a roughness texture's texels are used as the native "
-                                 "roughness (alpha = texel^2), without pbrt's remapping",
-                                 what));
-                return texture_value(*p, float_textures_, what, false);
+                const json t = texture_value(*p, float_textures_, what, false);
+                if (t.is_object())
+                    note(p->where, what + ":roughness-texture",
+                         fmt::format("{}: a roughness image's texels are used as the native "
+                                     "roughness (alpha = texel^2), without pbrt's remapping",
+                                     what));
+                return t;
             }
-            if (p->type != "float" || p->numbers.size() != 1) wrong_type(*p, "one float");
+            if (p->type != "float") wrong_type(*p, "a float or a float texture");
+            if (p->numbers.size() != 1) wrong_count(*p, "one number");
             return p->numbers[0];
         };
-        const json ju = value(u ? u : r), jv = value(v ? v : r);
+        const json ju = value(u ? u : r), jv = (u || v) ? value(v ? v : r) : ju;
+        const Param* given = u ? u : v ? v : r;  // where messages point
         if (!ju.is_number() || !jv.is_number()) return ju.is_number() ? jv : ju;
         const double ru = ju.get<double>(), rv = jv.get<double>();
         if (ru < 0.0 || rv < 0.0)
-            fail((u ? u : r)->where, fmt::format("{}: roughness must not be negative", what));
+            fail(given->where, fmt::format("{}: roughness must not be negative", what));
         const auto alpha_of = [&](double x) {
             if (!remap) return x;
             return v3 ? v3_roughness_to_alpha(x) : std::sqrt(x);
         };
         const double au = std::max(alpha_of(ru), 0.0), av = std::max(alpha_of(rv), 0.0);
         if (au != av)
-            note((u ? u : r)->where, what + ":anisotropic",
+            note(given->where, what + ":anisotropic",
                  fmt::format("{}: anisotropic roughness (alpha {:g} and {:g}) is rendered "
                              "isotropic, alpha sqrt(au av)",
                              what, au, av));
@@ -1297,6 +1307,8 @@ private:
                     note(p->where, std::string("coatedconductor:") + key,
                          fmt::format("{}: {} is not modelled", what, key));
         } else if (type == "interface") {
+            note(l, "interface",
+                 "the \"interface\" material (a medium boundary): its shapes are left out");
             return nullptr;
         } else {
             // pbrt-v4's other materials and pbrt-v3's
@@ -1367,7 +1379,6 @@ private:
         const std::string what =
             fmt::format("Texture \"{}\" \"{}\"", config::printable(name), config::printable(type));
         TextureInfo t;
-        t.where = l;
         if (type == "imagemap") {
             const std::optional<std::string> file = one_string(params, "filename");
             if (!file) fail(l, fmt::format("{}: no \"string filename\"", what));
@@ -1480,12 +1491,9 @@ private:
         } else if (type == "distant") {
             glm::dvec3 irradiance = emission(params, "L", what, l);
             const double illuminance = one_float(params, "illuminance", -1.0);
-            if (illuminance > 0.0) {
-                // pbrt-v4 scales L to this illuminance; RGB colours keep their luminance ratio
-                const double y =
-                    0.2126 * irradiance.x + 0.7152 * irradiance.y + 0.0722 * irradiance.z;
-                if (y > 0.0) irradiance *= illuminance / y;
-            }
+            // pbrt-v4 multiplies by it: its photometric normalisation sees only the colour
+            // space's illuminant, not the RGB (lights.cpp, "we currently don't")
+            if (illuminance > 0.0) irradiance *= illuminance;
             const glm::dvec3 from_p = one_point(params, "from").value_or(glm::dvec3(0.0));
             const glm::dvec3 to_p = one_point(params, "to").value_or(glm::dvec3(0.0, 0.0, 1.0));
             // the native direction points toward the light: from - to
@@ -1571,7 +1579,6 @@ private:
             fail(l, fmt::format("AreaLightSource: unknown type \"{}\" (pbrt has diffuse)",
                                 config::printable(type)));
         AreaLight a;
-        a.where = l;
         a.radiance = emission(params, "L", "AreaLightSource \"diffuse\"", l);
         a.two_sided = one_bool(params, "twosided", false);
         if (Param* p = find(params, "power"))
@@ -1659,12 +1666,8 @@ private:
         }
         unused(params, what);
 
-        if (state_.material == kInterface) {
-            note(l, "interface",
-                 "a shape with the \"interface\" material (a medium boundary) "
-                 "is left out");
-            return;
-        }
+        if (state_.material == kInterface) return;  // noted where the material was made
+
         s.material = current_material(l);
         if (state_.reverse_orientation && !is_mesh)
             note(l, "reverse:sphere",
@@ -1691,7 +1694,7 @@ private:
             if (!mesh.uvs.empty()) j["uvs"] = mesh.uvs;
             meshes_[s.mesh] = std::move(j);
         }
-        s.object_to_instance = state_.ctm;
+        s.instance_from_object = state_.ctm;
         if (current_object_) {
             if (state_.area_light)
                 note(l, "instance:area",
@@ -1760,7 +1763,7 @@ private:
         if (shapes_.size() >= kMaxShapes)
             fail(s.where,
                  fmt::format("more than {} shapes (instances count once each)", kMaxShapes));
-        const glm::dmat4 m = native_from_object(world_from_instance * s.object_to_instance);
+        const glm::dmat4 m = native_from_object(world_from_instance * s.instance_from_object);
         if (s.mesh.empty() && s.file.empty()) {
             // a sphere stays a sphere under a similarity (rotation, mirror, uniform scale)
             const glm::dmat3 a(m);
@@ -1916,9 +1919,10 @@ private:
         for (int i = 0; i <= sectors; ++i) {
             const double phi = glm::radians(phimax) * i / sectors;
             const double c = std::cos(phi), s = std::sin(phi);
-            const double r0 = disk ? radius : radius, r1 = disk ? inner : radius;
+            // each step: the outer (disk) or lower (cylinder) vertex, then the other
+            const double r1 = disk ? inner : radius;
             const double z0 = disk ? height : zmin, z1 = disk ? height : zmax;
-            for (const auto& [r, z] : {std::pair{r0, z0}, {r1, z1}}) {
+            for (const auto& [r, z] : {std::pair{radius, z0}, {r1, z1}}) {
                 mesh.positions.insert(mesh.positions.end(), {r * c, r * s, z});
                 if (disk)
                     mesh.normals.insert(mesh.normals.end(), {0.0, 0.0, 1.0});
@@ -1926,12 +1930,11 @@ private:
                     mesh.normals.insert(mesh.normals.end(), {c, s, 0.0});
             }
             if (i == 0) continue;
+            // wound so that the disk faces +z (pbrt's disk normal) and the cylinder outward; a
+            // full disk's second triangle would have no area (its inner vertices are the centre)
             const std::int64_t a = 2 * (i - 1), b = a + 1, c2 = a + 2, d = a + 3;
-            // disk: +z faces the normal (pbrt's disk normal is +z); cylinder: outward
-            if (disk)
-                mesh.indices.insert(mesh.indices.end(), {a, c2, d, a, d, b});
-            else
-                mesh.indices.insert(mesh.indices.end(), {a, c2, d, a, d, b});
+            mesh.indices.insert(mesh.indices.end(), {a, c2, d});
+            if (!(disk && inner == 0.0)) mesh.indices.insert(mesh.indices.end(), {a, d, b});
         }
         if (!disk && zmax < zmin)
             for (std::size_t i = 0; i + 2 < mesh.indices.size(); i += 3)
@@ -1952,11 +1955,9 @@ private:
         for (json& shape : shapes_) {
             const std::string m = shape["material"];
             if (m.rfind("named:", 0) != 0) continue;
-            const std::string& native = named_materials_[m.substr(6)].first;
-            if (native == kInterface) continue;
-            shape["material"] = native;
+            shape["material"] = named_materials_[m.substr(6)].first;
         }
-        json shapes = json::array();
+        json shapes = json::array();  // without those of the interface material (noted)
         for (json& shape : shapes_)
             if (shape["material"] != std::string(kInterface)) shapes.push_back(std::move(shape));
 
@@ -2029,9 +2030,23 @@ private:
             c["type"] = "realistic";
             c["lens"] = existing_file(find(params, "lensfile")->where, *lens, "lens file",
                                       std::uint64_t{1} << 20);
-            const double aperture = one_float(params, "aperturediameter", 1.0);
+            double aperture = one_float(params, "aperturediameter", 1.0);
             if (!(aperture > 0.0))
                 fail(l, fmt::format("{}: aperturediameter must be positive", what));
+            // pbrt clamps the diaphragm to the lens file's stop; so does the import
+            const Location lens_at = find(params, "lensfile")->where;
+            auto prescription = optics::load_lens(resolve(*lens).string());
+            if (!prescription) fail(lens_at, prescription.error());
+            if (const auto stop = optics::diaphragm_index(*prescription)) {
+                const double widest = prescription->surfaces[*stop].aperture_diameter_mm;
+                if (aperture > widest) {
+                    note(find(params, "aperturediameter")->where, "realistic:clamped",
+                         fmt::format("{}: aperturediameter {:g} mm is wider than the lens's "
+                                     "stop: {:g} mm (as pbrt clamps it)",
+                                     what, aperture, widest));
+                    aperture = widest;
+                }
+            }
             c["aperture_mm"] = aperture;
             const double focus = one_float(params, "focusdistance", 10.0);
             if (!(focus > 0.0 && focus <= config::kMaxFocus_m))
