@@ -640,11 +640,26 @@ TEST_CASE("glTF: truncated and corrupt files are errors, never crashes", "[rende
         write_file(p, gltf_text.substr(0, cut));
         CHECK_THAT(import_error(p), Contains("cut.gltf"));
     }
-    // a JSON chunk length that wraps a 32-bit sum
+    // a JSON chunk longer than the file
     std::string wrap = glb;
     wrap[12] = wrap[13] = wrap[14] = wrap[15] = '\xff';
     write_file(temp_path("wrap.glb"), wrap);
     CHECK_THAT(import_error(temp_path("wrap.glb")), Contains("the JSON chunk's length 4294967295"));
+    // extras nested 100000 deep (tinygltf would read them recursively)
+    write_file(temp_path("deep.gltf"), R"({"asset": {"version": "2.0"}, "extras": )" +
+                                           std::string(100000, '[') + std::string(100000, ']') +
+                                           "}");
+    CHECK_THAT(import_error(temp_path("deep.gltf")),
+               Contains("deep.gltf: /: arrays and objects nested more than 64 deep"));
+    // data URIs: not base64, or not byteLength bytes
+    for (const auto& [edit, expected] :
+         {std::pair{"QUJD*", "/buffers/0/uri: the data URI is not valid base64"},
+          std::pair{"QUJD", "/buffers/0/uri: the data URI holds 3 bytes, byteLength says"}}) {
+        json d = json::parse(gltf_text);
+        d["buffers"][0]["uri"] = std::string("data:application/octet-stream;base64,") + edit;
+        write_file(temp_path("uri.gltf"), d.dump());
+        CHECK_THAT(import_error(temp_path("uri.gltf")), Contains("uri.gltf") && Contains(expected));
+    }
     // a missing .bin
     GltfBuilder floor;
     floor.floor_mesh(-1);

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <set>
@@ -84,6 +86,12 @@ public:
 
     tl::expected<void, std::string> check(const json& root) {
         if (!root.is_object()) return tl::unexpected(problem(file_, "", "expected a JSON object"));
+        // tinygltf reads extras and extensions into its Value recursively: a deep nesting would
+        // overflow the stack there. glTF's own structure is 8 levels deep.
+        if (nesting(root) > kMaxNesting)
+            return tl::unexpected(
+                problem(file_, "",
+                        fmt::format("arrays and objects nested more than {} deep", kMaxNesting)));
         const json* asset = member(root, "", "asset", Kind::object, true);
         if (asset) {
             const json* version = member(*asset, "/asset", "version", Kind::string, true);
@@ -214,6 +222,23 @@ public:
 private:
     const std::string& file_;
     std::string error_;
+    static constexpr std::size_t kMaxNesting = 64;
+
+    // The deepest nesting of arrays and objects (without recursion); stops past kMaxNesting.
+    static std::size_t nesting(const json& root) {
+        std::size_t deepest = 0;
+        std::vector<std::pair<const json*, std::size_t>> stack{{&root, 1}};
+        while (!stack.empty()) {
+            const auto [v, depth] = stack.back();
+            stack.pop_back();
+            deepest = std::max(deepest, depth);
+            if (deepest > kMaxNesting) break;
+            if (v->is_structured())
+                for (const json& child : *v)
+                    if (child.is_structured()) stack.emplace_back(&child, depth + 1);
+        }
+        return deepest;
+    }
 
     void fail(const std::string& pointer, std::string_view what) {
         if (error_.empty()) error_ = problem(file_, pointer, what);
@@ -331,6 +356,118 @@ private:
     }
 };
 
+// --- buffers and images: their URIs, checked before tinygltf reads them
+// ---------------------------
+
+// The bytes a base64 text decodes to, or nullopt when it is not base64 (padded to a multiple of
+// 4 characters).
+std::optional<std::uint64_t> base64_size(std::string_view text) {
+    if (text.size() % 4 != 0) return std::nullopt;
+    std::size_t padding = 0;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (c == '=') {
+            if (i + 2 < text.size()) return std::nullopt;  // '=' only in the last two places
+            ++padding;
+        } else if (padding > 0 ||
+                   !(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/')) {
+            return std::nullopt;
+        }
+    }
+    return text.size() / 4 * 3 - padding;
+}
+
+// The media types of data URIs tinygltf 2.7.0 decodes (any other "data:" it would take for a
+// file name).
+constexpr std::array<std::string_view, 7> kDataUriTypes{"application/octet-stream",
+                                                        "application/gltf-buffer",
+                                                        "image/png",
+                                                        "image/jpeg",
+                                                        "image/bmp",
+                                                        "image/gif",
+                                                        "text/plain"};
+
+// A URI's problem, or "": a data URI must be base64 of a type tinygltf decodes (and hold
+// `bytes` bytes when given); a file must exist beside the glTF file (and be `bytes` long), and
+// is refused when external files are not read.
+std::string uri_problem(std::string_view uri, std::optional<std::uint64_t> bytes,
+                        const std::string& path, bool external_files) {
+    if (uri.starts_with("data:")) {
+        const std::size_t comma = uri.find(',');
+        const std::string_view type =
+            uri.substr(5, comma == std::string_view::npos ? 0 : comma - 5);
+        if (comma == std::string_view::npos || !type.ends_with(";base64"))
+            return "a data URI must be base64 (data:TYPE;base64,...)";
+        const std::string_view media = type.substr(0, type.size() - 7);
+        if (std::find(kDataUriTypes.begin(), kDataUriTypes.end(), media) == kDataUriTypes.end())
+            return fmt::format(
+                "a data URI of type {} (readable: application/octet-stream, "
+                "application/gltf-buffer, image/png, image/jpeg)",
+                config::printable(media));
+        const auto decoded = base64_size(uri.substr(comma + 1));
+        if (!decoded) return "the data URI is not valid base64";
+        if (bytes && *decoded != *bytes)
+            return fmt::format("the data URI holds {} bytes, byteLength says {}", *decoded, *bytes);
+        return "";
+    }
+    if (!external_files) return "external files are not read here (only data: URIs)";
+    // tinygltf reads a file URI percent-decoded, relative to the glTF file's folder
+    std::string name;
+    for (std::size_t i = 0; i < uri.size(); ++i) {
+        if (uri[i] == '%' && i + 2 < uri.size() &&
+            std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
+            std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
+            name += static_cast<char>(std::stoi(std::string(uri.substr(i + 1, 2)), nullptr, 16));
+            i += 2;
+        } else {
+            name += uri[i];
+        }
+    }
+    const fs::path file = fs::path(config::scene_folder(path)) / name;
+    std::error_code ec;
+    if (!fs::exists(file, ec))
+        return fmt::format("cannot read \"{}\": no such file beside {}", config::printable(uri),
+                           config::printable(path));
+    if (!bytes) return "";
+    auto size = config::check_input_file(file.string(), config::kMaxMeshFileBytes, "glTF buffer");
+    if (!size) return size.error();
+    if (*size != *bytes)
+        return fmt::format("\"{}\" has {} bytes, byteLength says {}", config::printable(uri), *size,
+                           *bytes);
+    return "";
+}
+
+// Every buffer's and image's URI (JsonCheck has checked their types).
+tl::expected<void, std::string> check_uris(const json& root, const std::string& path,
+                                           bool external_files, bool glb) {
+    if (const auto b = root.find("buffers"); b != root.end())
+        for (std::size_t i = 0; i < b->size(); ++i) {
+            const json& buffer = (*b)[i];
+            const std::string p = at("/buffers", i);
+            if (!buffer.contains("uri")) {
+                if (!(glb && i == 0))
+                    return tl::unexpected(
+                        problem(path, p + "/uri",
+                                "missing (only a .glb's first buffer, its BIN chunk, has none)"));
+                continue;
+            }
+            const std::string problem_text =
+                uri_problem(buffer["uri"].get<std::string>(),
+                            buffer["byteLength"].get<std::uint64_t>(), path, external_files);
+            if (!problem_text.empty())
+                return tl::unexpected(problem(path, p + "/uri", problem_text));
+        }
+    if (const auto images = root.find("images"); images != root.end())
+        for (std::size_t i = 0; i < images->size(); ++i)
+            if ((*images)[i].contains("uri")) {
+                const std::string problem_text = uri_problem((*images)[i]["uri"].get<std::string>(),
+                                                             std::nullopt, path, external_files);
+                if (!problem_text.empty())
+                    return tl::unexpected(problem(path, at("/images", i) + "/uri", problem_text));
+            }
+    return {};
+}
+
 // --- .glb ---------------------------------------------------------------------------------------
 
 std::uint32_t le32(std::string_view b, std::size_t at) {
@@ -344,10 +481,10 @@ bool is_glb(std::string_view bytes) {
     return bytes.size() >= 4 && bytes.substr(0, 4) == "glTF";
 }
 
-// A .glb's JSON chunk, its header and chunk lengths checked against the bytes there are
-// (tinygltf 2.7.0 adds the JSON chunk's length to 20 in 32 bits: a length near 2^32 wraps).
-// `length` becomes the header's total length (trailing bytes beyond it are ignored, as tinygltf
-// ignores them).
+// A .glb's JSON chunk, its header and chunk lengths checked against the bytes there are, so
+// that a bad one is an error saying which length is wrong (tinygltf 2.7.0 checks them too, in
+// 64 bits, with one message for all). `length` becomes the header's total length (bytes beyond
+// it are ignored, as tinygltf ignores them).
 tl::expected<std::string_view, std::string> glb_json(std::string_view bytes,
                                                      const std::string& file, std::size_t& length) {
     const auto bad = [&](std::string_view what) {
@@ -429,9 +566,10 @@ bool write_whole_file(std::string* err, const std::string&, const std::vector<un
     return false;
 }
 
-// tinygltf's messages, one line.
+// tinygltf's messages, one line of at most 300 characters (one may quote a data URI whole).
 std::string one_line(std::string text) {
     while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    if (text.size() > 300) text = text.substr(0, 300) + "...";
     std::replace(text.begin(), text.end(), '\n', ';');
     return config::printable(text);
 }
@@ -1058,10 +1196,9 @@ private:
             if (x.occlusionTexture.index >= 0)
                 note(p + "/occlusionTexture",
                      "ambient occlusion maps are not used (the renderer computes occlusion)");
-            if (pbr.baseColorFactor[3] < 1.0 || x.alphaMode != "OPAQUE")
+            if (x.alphaMode != "OPAQUE")  // OPAQUE ignores alpha, as the renderer does
                 note(p + "/alphaMode",
-                     fmt::format("alphaMode {} and the base colour's alpha are not rendered: the "
-                                 "surface is opaque",
+                     fmt::format("alphaMode {} is not rendered: the surface is opaque",
                                  config::printable(x.alphaMode)));
             if (!x.doubleSided)
                 note(p + "/doubleSided", "single-sided materials are rendered two-sided");
@@ -1227,12 +1364,12 @@ private:
                 continue;
             }
             if (!p.targets.empty()) note(pp + "/targets", "morph targets are not applied");
-            auto data = primitive_data(g_, index, static_cast<int>(i));
-            if (!data) {
-                error_ = data.error();
-                return;
+            const Box* box = primitive_box(index, static_cast<int>(i));
+            if (!box) return;
+            for (int corner = 0; corner < 8; ++corner) {
+                const glm::dvec3 q(world * glm::dvec4(box->corner(corner), 1.0));
+                bounds_lo_ = glm::min(bounds_lo_, q), bounds_hi_ = glm::max(bounds_hi_, q);
             }
-            add_bounds(*data, world);
             json shape{{"type", "mesh"},
                        {"file", file_},
                        {"gltf_mesh", index},
@@ -1243,21 +1380,44 @@ private:
         }
     }
 
-    // The box of the scene's meshes (for the camera made when the file has none): the POSITION
-    // accessors' min and max where given, else their vertices.
-    void add_bounds(const PrimitiveData& d, const glm::dmat4& world) {
-        glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-lo);
-        for (std::size_t i = 0; i < d.position.count; ++i) {
-            const glm::dvec3 p(d.position.value(i, 0), d.position.value(i, 1),
-                               d.position.value(i, 2));
-            lo = glm::min(lo, p), hi = glm::max(hi, p);
+    struct Box {
+        glm::dvec3 lo, hi;
+        glm::dvec3 corner(int i) const {
+            return {i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z};
         }
-        for (int corner = 0; corner < 8; ++corner) {
-            const glm::dvec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
-                               corner & 4 ? hi.z : lo.z);
-            const glm::dvec3 q(world * glm::dvec4(p, 1.0));
-            bounds_lo_ = glm::min(bounds_lo_, q), bounds_hi_ = glm::max(bounds_hi_, q);
+    };
+    std::map<std::pair<int, int>, Box> primitive_boxes_;  // (mesh, primitive) -> its box
+
+    // A primitive's accessors checked (primitive_data) and the box of its vertices (for the
+    // camera made when the file has none), once per primitive however many nodes instance it:
+    // POSITION's min and max where the file gives them, else its vertices. nullptr: an error.
+    const Box* primitive_box(int mesh, int primitive) {
+        const auto key = std::make_pair(mesh, primitive);
+        if (const auto it = primitive_boxes_.find(key); it != primitive_boxes_.end())
+            return &it->second;
+        auto data = primitive_data(g_, mesh, primitive);
+        if (!data) {
+            error_ = data.error();
+            return nullptr;
         }
+        const int position = attribute(g_.model.meshes[static_cast<std::size_t>(mesh)]
+                                           .primitives[static_cast<std::size_t>(primitive)],
+                                       "POSITION");
+        const tinygltf::Accessor& a = g_.model.accessors[static_cast<std::size_t>(position)];
+        Box box;
+        if (a.minValues.size() == 3 && a.maxValues.size() == 3) {
+            box.lo = glm::dvec3(a.minValues[0], a.minValues[1], a.minValues[2]);
+            box.hi = glm::dvec3(a.maxValues[0], a.maxValues[1], a.maxValues[2]);
+        } else {
+            box.lo = glm::dvec3(std::numeric_limits<double>::max());
+            box.hi = -box.lo;
+            for (std::size_t i = 0; i < data->position.count; ++i) {
+                const glm::dvec3 p(data->position.value(i, 0), data->position.value(i, 1),
+                                   data->position.value(i, 2));
+                box.lo = glm::min(box.lo, p), box.hi = glm::max(box.hi, p);
+            }
+        }
+        return &primitive_boxes_.emplace(key, box).first->second;
     }
 
     // --- lights ----------------------------------------------------------------------------------
@@ -1506,6 +1666,8 @@ tl::expected<std::shared_ptr<const GltfFile>, std::string> parse_gltf(std::strin
     g->json = std::move(*parsed);
     JsonCheck check(path);
     if (auto checked = check.check(g->json); !checked) return tl::unexpected(checked.error());
+    if (auto uris = check_uris(g->json, path, external_files, binary); !uris)
+        return tl::unexpected(uris.error());
 
     tinygltf::TinyGLTF loader;
     FileAccess access;
