@@ -10,6 +10,7 @@
 # The core library lensbake_render is every folder but bench/; the tests link it
 # (tests/render_*_test.cpp), and only the benchmark's test links lensbake_render_bench.
 find_package(embree 3 REQUIRED)
+find_package(assimp REQUIRED)  # PLY meshes (render/scene/ply.h); Debian's libassimp-dev
 # glTF 2.0 (render/import/gltf.cpp): Debian's libtinygltf-dev, a compiled library (its images
 # decoded by stb_image); its header is included without TINYGLTF_IMPLEMENTATION.
 find_package(TinyGLTF REQUIRED)
@@ -32,7 +33,12 @@ file(GLOB LENSBAKE_RENDER_SOURCES CONFIGURE_DEPENDS
 list(REMOVE_ITEM LENSBAKE_RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/volume/grid_openvdb.cpp)
 add_library(lensbake_render STATIC ${LENSBAKE_RENDER_SOURCES})
 target_link_libraries(lensbake_render PUBLIC lensbake_common embree
-                      PRIVATE ${CMAKE_DL_LIBS} TinyGLTF::TinyGLTF)  # dl: the OpenVDB module
+                      PRIVATE TinyGLTF::TinyGLTF assimp::assimp
+                              ${CMAKE_DL_LIBS})  # dl: the OpenVDB module
+# TinyGLTF before assimp, so that libtinygltf comes before libdraco (assimp's dependency) in the
+# executables' load order: Debian's libdraco exports a copy of another tinygltf's symbols
+# (tinygltf::LoadImageData, std::vector<tinygltf::Image> ...), and libtinygltf's own calls bind
+# to the first definition loaded. Draco's first, of other layouts, corrupt memory.
 
 # `render bench` (render/bench/): outside the core library, linked by the executable and its test.
 file(GLOB LENSBAKE_RENDER_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

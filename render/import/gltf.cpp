@@ -619,7 +619,7 @@ const AccessorUse kIndicesUse{
 
 // An accessor's elements, every byte of them inside its buffer.
 struct AccessorData {
-    const unsigned char* bytes = nullptr;  // element 0; nullptr: no bufferView, every value 0
+    const unsigned char* bytes = nullptr;  // element 0
     std::size_t stride = 0;
     std::size_t count = 0;
     int component_type = 0;
@@ -628,7 +628,6 @@ struct AccessorData {
 
     // Component c of element i, as a float (a normalized integer as the spec maps it).
     float value(std::size_t i, int c) const {
-        if (!bytes) return 0.0f;
         const unsigned char* p = bytes + i * stride + static_cast<std::size_t>(c * component_bytes);
         switch (component_type) {
             case TINYGLTF_COMPONENT_TYPE_FLOAT: {
@@ -650,7 +649,6 @@ struct AccessorData {
 
     // Element i of an index accessor.
     std::uint32_t index(std::size_t i) const {
-        if (!bytes) return 0;
         const unsigned char* p = bytes + i * stride;
         switch (component_type) {
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
@@ -735,10 +733,12 @@ tl::expected<AccessorData, std::string> accessor_data(const GltfFile& g, int ind
         tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(a.componentType));
     d.normalized = a.normalized;
     const std::uint64_t element = static_cast<std::uint64_t>(d.component_bytes) * use.components;
-    if (a.bufferView < 0) {  // no bufferView: zeros (the spec's initialisation of sparse data)
-        d.stride = static_cast<std::size_t>(element);
-        return d;
-    }
+    // without a bufferView every element is 0 (the base that sparse data overwrites): nothing to
+    // draw, and its count bounded by no buffer
+    if (a.bufferView < 0)
+        return fail("bufferView", fmt::format("missing: an accessor of zeros (no bufferView) "
+                                              "cannot hold {}",
+                                              use.what));
     auto view = buffer_view_bytes(g, a.bufferView, at(ap, "bufferView"));
     if (!view) return tl::unexpected(view.error());
     const tinygltf::BufferView& v = m.bufferViews[static_cast<std::size_t>(a.bufferView)];
