@@ -29,6 +29,7 @@
 #include "common/config/search_path.h"
 #include "common/optics/lens_file.h"
 #include "common/optics/paraxial.h"
+#include "render/texture/texture_cache.h"
 
 namespace lensbake::render {
 
@@ -1844,15 +1845,9 @@ tl::expected<ImageTexture, std::string> load_gltf_image(const GltfFile& g, int i
                               fmt::format("{}#{}", g.path, ip));
 }
 
-std::string GltfFiles::key(const std::string& path) {
-    std::error_code ec;
-    const fs::path canonical = fs::weakly_canonical(fs::absolute(path, ec), ec);
-    return ec ? path : canonical.string();
-}
-
 tl::expected<std::shared_ptr<const GltfFile>, std::string> GltfFiles::load(
     const std::string& path) {
-    const std::string k = key(path);
+    const std::string k = file_key(path);
     if (const auto it = files_.find(k); it != files_.end()) return it->second;
     auto bytes = config::read_input_file(path, config::kMaxMeshFileBytes, "glTF file");
     if (!bytes) return tl::unexpected(bytes.error());

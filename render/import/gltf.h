@@ -64,9 +64,6 @@ class GltfFiles {
 public:
     tl::expected<std::shared_ptr<const GltfFile>, std::string> load(const std::string& path);
 
-    // The key `path` was parsed under: two spellings of one file give one key.
-    static std::string key(const std::string& path);
-
 private:
     std::map<std::string, std::shared_ptr<const GltfFile>> files_;
 };

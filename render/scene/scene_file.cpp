@@ -81,7 +81,7 @@ struct Reader {
             t.fail("texture", gltf.error());
             return -1;
         }
-        auto loaded = texture_cache.load_embedded(GltfFiles::key(file), image, decoding, [&] {
+        auto loaded = texture_cache.load_embedded(file, image, decoding, [&] {
             return load_gltf_image(**gltf, image, decoding);
         });
         if (!loaded) {
@@ -516,7 +516,7 @@ struct Reader {
             f.fail("file", gltf.error());
             return 0;
         }
-        const auto key = std::make_tuple(GltfFiles::key(path), mesh_index, primitive);
+        const auto key = std::make_tuple(file_key(path), mesh_index, primitive);
         if (auto it = mesh_of_gltf_primitive.find(key); it != mesh_of_gltf_primitive.end())
             return it->second;
         auto loaded = load_gltf_primitive(**gltf, mesh_index, primitive);

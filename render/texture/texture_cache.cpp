@@ -11,12 +11,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string key_path(const std::string& path) {
-    std::error_code ec;
-    const fs::path canonical = fs::weakly_canonical(fs::absolute(path, ec), ec);
-    return ec ? path : canonical.string();
-}
-
 bool always_linear(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -25,6 +19,12 @@ bool always_linear(const std::string& path) {
 }
 
 }  // namespace
+
+std::string file_key(const std::string& path) {
+    std::error_code ec;
+    const fs::path canonical = fs::weakly_canonical(fs::absolute(path, ec), ec);
+    return ec ? path : canonical.string();
+}
 
 tl::expected<std::shared_ptr<const ImageTexture>, std::string> TextureCache::load(
     const std::string& path, TextureDecoding decoding) {
@@ -35,7 +35,7 @@ tl::expected<std::shared_ptr<const ImageTexture>, std::string> TextureCache::loa
 tl::expected<std::shared_ptr<const ImageTexture>, std::string> TextureCache::load_embedded(
     const std::string& path, int image, TextureDecoding decoding,
     const std::function<tl::expected<ImageTexture, std::string>()>& read) {
-    const auto key = std::make_tuple(key_path(path), image, decoding);
+    const auto key = std::make_tuple(file_key(path), image, decoding);
     if (const auto it = textures_.find(key); it != textures_.end()) return it->second;
     auto texture = read();
     if (!texture) return tl::unexpected(texture.error());

@@ -22,6 +22,11 @@
 
 namespace lensbake::render {
 
+// The key a file is cached under: `path` made absolute and canonical where it exists, so that
+// two spellings of one file (and a symbolic link to it) are one key; `path` itself when that
+// fails. The glTF files of a scene load are kept by it too (render/import/gltf.h).
+std::string file_key(const std::string& path);
+
 class TextureCache {
 public:
     // The texture of `path` (resolved by the caller, e.g. against the scene file's folder),
