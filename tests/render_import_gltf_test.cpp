@@ -602,6 +602,17 @@ TEST_CASE("glTF: bad files are errors naming the file and the JSON pointer", "[r
              b.doc["meshes"][0]["primitives"][0]["material"] = 0;
          },
          "/images/0: not a PNG or JPEG image"},
+        {"a PNG chunk longer than the image (stb_image would allocate it)",
+         [](GltfBuilder& b) {
+             std::string png = png_bytes(testing::png_spec(1, 1, PNG_COLOR_TYPE_RGB, 8, {1, 2, 3}));
+             png.resize(41);              // the signature, IHDR and the start of IDAT's header
+             png[33] = png[34] = '\x7f';  // IDAT's length: about 2 GB
+             b.png_image(png);
+             b.push("textures", {{"source", 0}});
+             b.push("materials", {{"normalTexture", {{"index", 0}}}});
+             b.doc["meshes"][0]["primitives"][0]["material"] = 0;
+         },
+         "/images/0: a truncated or corrupt PNG"},
         {"a yfov of pi",
          [](GltfBuilder& b) {
              b.push("cameras", {{"type", "perspective"},

@@ -922,6 +922,21 @@ std::uint64_t declared_pixels(std::string_view b) {
     return 0;
 }
 
+// A PNG whose chunks each fit in its bytes (length, type, data, CRC), or not a PNG. stb_image
+// grows its buffer to a chunk's declared length before it reads the chunk: a 2 GB IDAT length
+// in a 69-byte file would allocate 2 GB.
+bool png_chunks_fit(std::string_view b) {
+    if (!(b.size() >= 8 && b.substr(0, 8) == "\x89PNG\r\n\x1a\n")) return true;
+    for (std::size_t p = 8; p < b.size();) {
+        if (b.size() - p < 12) return false;
+        const std::uint64_t length = be32(b, p);
+        if (length > b.size() - p - 12) return false;
+        if (b.substr(p + 4, 4) == "IEND") return true;
+        p += 12 + static_cast<std::size_t>(length);
+    }
+    return false;  // no IEND
+}
+
 bool png_or_jpeg(std::string_view b) {
     return (b.size() >= 8 && b.substr(0, 8) == "\x89PNG\r\n\x1a\n") ||
            (b.size() >= 3 && b.substr(0, 3) == "\xFF\xD8\xFF");
@@ -1809,6 +1824,9 @@ tl::expected<ImageTexture, std::string> load_gltf_image(const GltfFile& g, int i
     if (!png_or_jpeg(*bytes))
         return tl::unexpected(
             problem(g.path, ip, "not a PNG or JPEG image (the formats lensbake decodes)"));
+    if (!png_chunks_fit(*bytes))
+        return tl::unexpected(problem(
+            g.path, ip, "a truncated or corrupt PNG (a chunk runs past the end, or no IEND)"));
     if (declared_pixels(*bytes) > static_cast<std::uint64_t>(kMaxTextureTexels))
         return tl::unexpected(problem(g.path, ip,
                                       fmt::format("{} pixels: more than a texture may have ({})",
