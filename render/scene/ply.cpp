@@ -221,14 +221,17 @@ public:
         for (const PlyElement& e : h_.elements) {
             const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
             std::vector<Slot> slots;
-            bool has_normal = false, has_u = false, has_v = false;
+            bool has_nx = false, has_ny = false, has_nz = false, has_u = false, has_v = false;
             for (const PlyProperty& p : e.properties) {
                 slots.push_back(is_vertex && !p.count ? slot_of(p.name) : Slot::none);
-                has_normal = has_normal || slots.back() == Slot::nx;
+                has_nx = has_nx || slots.back() == Slot::nx;
+                has_ny = has_ny || slots.back() == Slot::ny;
+                has_nz = has_nz || slots.back() == Slot::nz;
                 has_u = has_u || slots.back() == Slot::u;
                 has_v = has_v || slots.back() == Slot::v;
             }
             const bool uvs = has_u && has_v;
+            const bool has_normal = has_nx && has_ny && has_nz;  // else area-weighted ones
             if (is_vertex) {
                 out.positions.reserve(e.count);
                 if (has_normal) out.normals.reserve(e.count);
@@ -439,6 +442,39 @@ tl::expected<PlyBody, std::string> read_file(std::string_view bytes, const std::
 
 }  // namespace
 
+std::string encode_ply(const std::vector<glm::vec3>& positions,
+                       const std::vector<glm::uvec3>& triangles,
+                       const std::vector<glm::vec3>& normals, const std::vector<glm::vec2>& uvs) {
+    const bool with_normals = !normals.empty() && normals.size() == positions.size();
+    const bool with_uvs = !uvs.empty() && uvs.size() == positions.size();
+    std::string out = fmt::format(
+        "ply\nformat binary_little_endian 1.0\ncomment written by "
+        "lensbake\nelement vertex {}\nproperty float x\n"
+        "property float y\nproperty float z\n",
+        positions.size());
+    if (with_normals) out += "property float nx\nproperty float ny\nproperty float nz\n";
+    if (with_uvs) out += "property float u\nproperty float v\n";
+    out += fmt::format("element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+                       triangles.size());
+    const auto put = [&out](auto value) {
+        static_assert(std::endian::native == std::endian::little, "little-endian hosts only");
+        char bytes[sizeof(value)];
+        std::memcpy(bytes, &value, sizeof(value));
+        out.append(bytes, sizeof(value));
+    };
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+        for (int k = 0; k < 3; ++k) put(positions[i][k]);
+        if (with_normals)
+            for (int k = 0; k < 3; ++k) put(normals[i][k]);
+        if (with_uvs) put(uvs[i].x), put(uvs[i].y);
+    }
+    for (const glm::uvec3& t : triangles) {
+        put(std::uint8_t{3});
+        for (int k = 0; k < 3; ++k) put(static_cast<std::uint32_t>(t[k]));
+    }
+    return out;
+}
+
 bool is_ply_file(std::string_view path) {
     if (path.size() < 4) return false;
     std::string ext(path.substr(path.size() - 4));
@@ -472,10 +508,7 @@ tl::expected<TriangleMesh, std::string> parse_ply(std::string_view bytes, const 
     if (mesh.triangles.empty()) return tl::unexpected(fmt::format("{}: no triangles", path));
     if (!body->normals.empty()) {
         mesh.normals.reserve(body->normals.size());
-        for (const glm::vec3& n : body->normals) {
-            const float len = glm::length(n);
-            mesh.normals.push_back(len > 0.0f && std::isfinite(len) ? n / len : glm::vec3(0, 0, 1));
-        }
+        for (const glm::vec3& n : body->normals) mesh.normals.push_back(unit_normal(n));
         mesh.normals_from_file = true;
     } else {
         compute_vertex_normals(mesh);
