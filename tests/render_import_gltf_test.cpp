@@ -542,6 +542,9 @@ TEST_CASE("glTF: bad files are errors naming the file and the JSON pointer", "[r
         {"an accessor that does not exist",
          [](GltfBuilder& b) { b.doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = 99; },
          "/meshes/0/primitives/0/attributes/NORMAL: accessor 99 does not exist"},
+        {"an accessor without a bufferView (zeros)",
+         [](GltfBuilder& b) { b.doc["accessors"][0].erase("bufferView"); },
+         "/accessors/0/bufferView: missing: an accessor of zeros"},
         {"a bufferView beyond its buffer",
          [](GltfBuilder& b) { b.doc["bufferViews"][0]["byteLength"] = 100000; },
          "/bufferViews/0/byteLength"},
@@ -599,6 +602,17 @@ TEST_CASE("glTF: bad files are errors naming the file and the JSON pointer", "[r
              b.doc["meshes"][0]["primitives"][0]["material"] = 0;
          },
          "/images/0: not a PNG or JPEG image"},
+        {"a PNG chunk longer than the image (stb_image would allocate it)",
+         [](GltfBuilder& b) {
+             std::string png = png_bytes(testing::png_spec(1, 1, PNG_COLOR_TYPE_RGB, 8, {1, 2, 3}));
+             png.resize(41);              // the signature, IHDR and the start of IDAT's header
+             png[33] = png[34] = '\x7f';  // IDAT's length: about 2 GB
+             b.png_image(png);
+             b.push("textures", {{"source", 0}});
+             b.push("materials", {{"normalTexture", {{"index", 0}}}});
+             b.doc["meshes"][0]["primitives"][0]["material"] = 0;
+         },
+         "/images/0: a truncated or corrupt PNG"},
         {"a yfov of pi",
          [](GltfBuilder& b) {
              b.push("cameras", {{"type", "perspective"},
@@ -640,11 +654,26 @@ TEST_CASE("glTF: truncated and corrupt files are errors, never crashes", "[rende
         write_file(p, gltf_text.substr(0, cut));
         CHECK_THAT(import_error(p), Contains("cut.gltf"));
     }
-    // a JSON chunk length that wraps a 32-bit sum
+    // a JSON chunk longer than the file
     std::string wrap = glb;
     wrap[12] = wrap[13] = wrap[14] = wrap[15] = '\xff';
     write_file(temp_path("wrap.glb"), wrap);
     CHECK_THAT(import_error(temp_path("wrap.glb")), Contains("the JSON chunk's length 4294967295"));
+    // extras nested 100000 deep (tinygltf would read them recursively)
+    write_file(temp_path("deep.gltf"), R"({"asset": {"version": "2.0"}, "extras": )" +
+                                           std::string(100000, '[') + std::string(100000, ']') +
+                                           "}");
+    CHECK_THAT(import_error(temp_path("deep.gltf")),
+               Contains("deep.gltf: /: arrays and objects nested more than 64 deep"));
+    // data URIs: not base64, or not byteLength bytes
+    for (const auto& [edit, expected] :
+         {std::pair{"QUJD*", "/buffers/0/uri: the data URI is not valid base64"},
+          std::pair{"QUJD", "/buffers/0/uri: the data URI holds 3 bytes, byteLength says"}}) {
+        json d = json::parse(gltf_text);
+        d["buffers"][0]["uri"] = std::string("data:application/octet-stream;base64,") + edit;
+        write_file(temp_path("uri.gltf"), d.dump());
+        CHECK_THAT(import_error(temp_path("uri.gltf")), Contains("uri.gltf") && Contains(expected));
+    }
     // a missing .bin
     GltfBuilder floor;
     floor.floor_mesh(-1);

@@ -60,9 +60,14 @@ struct Reader {
             f.fail(key, loaded.error());
             return -1;
         }
+        return scene_texture(*loaded);
+    }
+
+    // The Scene::textures index of a loaded texture (added on its first use).
+    int scene_texture(const std::shared_ptr<const ImageTexture>& texture) {
         for (std::size_t i = 0; i < scene.textures.size(); ++i)
-            if (scene.textures[i] == *loaded) return static_cast<int>(i);
-        scene.textures.push_back(*loaded);
+            if (scene.textures[i] == texture) return static_cast<int>(i);
+        scene.textures.push_back(texture);
         return static_cast<int>(scene.textures.size()) - 1;
     }
 
@@ -77,17 +82,14 @@ struct Reader {
             t.fail("texture", gltf.error());
             return -1;
         }
-        auto loaded = texture_cache.load_embedded(GltfFiles::key(file), image, decoding, [&] {
+        auto loaded = texture_cache.load_embedded(file, image, decoding, [&] {
             return load_gltf_image(**gltf, image, decoding);
         });
         if (!loaded) {
             t.fail("gltf_image", loaded.error());
             return -1;
         }
-        for (std::size_t i = 0; i < scene.textures.size(); ++i)
-            if (scene.textures[i] == *loaded) return static_cast<int>(i);
-        scene.textures.push_back(*loaded);
-        return static_cast<int>(scene.textures.size()) - 1;
+        return scene_texture(*loaded);
     }
 
     // {"texture": FILE, "decoding": ..., "channel": C, "scale": ...}: the map's index, its
@@ -518,7 +520,7 @@ struct Reader {
             f.fail("file", gltf.error());
             return 0;
         }
-        const auto key = std::make_tuple(GltfFiles::key(path), mesh_index, primitive);
+        const auto key = std::make_tuple(file_key(path), mesh_index, primitive);
         if (auto it = mesh_of_gltf_primitive.find(key); it != mesh_of_gltf_primitive.end())
             return it->second;
         auto loaded = load_gltf_primitive(**gltf, mesh_index, primitive);
