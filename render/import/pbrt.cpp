@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <deque>
 #include <filesystem>
@@ -364,6 +365,16 @@ private:
         return *v;
     }
 
+    // A parameter's number: parsed in place when it is a plain finite decimal (a mesh has
+    // millions), through number_of, which words the error, otherwise.
+    double plain_number(const Token& t, std::string_view directive, const std::string& param) {
+        double value = 0.0;
+        const char* const last = t.text.data() + t.text.size();
+        const auto [end, ec] = std::from_chars(t.text.data(), last, value);
+        if (ec == std::errc() && end == last && std::isfinite(value)) return value;
+        return number_of(t, fmt::format("{}: parameter \"{}\"", directive, param));
+    }
+
     static std::string shown(const Token& t) {
         return t.quoted ? fmt::format("\"{}\"", config::printable(t.text))
                         : fmt::format("'{}'", config::printable(t.text));
@@ -461,8 +472,7 @@ private:
                 if (boolean && (bool_word || (t.quoted && (t.text == "true" || t.text == "false"))))
                     param.bools.push_back(t.text == "true");
                 else if (!t.quoted && (numeric || spectrum))
-                    param.numbers.push_back(
-                        number_of(t, fmt::format("{}: parameter \"{}\"", directive, param.name)));
+                    param.numbers.push_back(plain_number(t, directive, param.name));
                 else if (t.quoted && (stringy || spectrum))
                     param.strings.push_back(t.text);
                 else
