@@ -192,6 +192,29 @@ TEST_CASE("Convert: glTF files (.gltf, .glb) render as their converted native sc
     }
 }
 
+TEST_CASE("Convert: a glTF sidecar's file names are rewritten relative to the output",
+          "[render][import]") {
+    const fs::path dir = temp_dir() / "sidecar";
+    fs::create_directories(dir / "optics");
+    fs::copy_file("tests/data/gltf/triangle.gltf", dir / "triangle.gltf",
+                  fs::copy_options::overwrite_existing);
+    fs::copy_file("lenses/double-gauss-50mm.lens", dir / "optics" / "dg.lens",
+                  fs::copy_options::overwrite_existing);
+    write(dir / "triangle.lensbake.json",
+          R"({"camera": {"type": "realistic", "lens": "optics/dg.lens", "focus_m": 3},
+              "film": {"width": 24, "height": 16, "spp": 2}})");
+    const std::string in = (dir / "triangle.gltf").string();
+    const fs::path out = temp_dir() / "sidecar-out" / "triangle.json";
+    auto notes = convert_scene(in, out.string(), {});
+    INFO((notes ? std::string() : notes.error()));
+    REQUIRE(notes);
+    CHECK_THAT(read(out), Contains("../sidecar/optics/dg.lens"));
+    const Scene direct = loaded(load_any_scene(in, {}));
+    const Scene converted = loaded(load_scene(out.string()));
+    CHECK(direct.camera.sensor_height_mm == converted.camera.sensor_height_mm);
+    CHECK(pixels(direct) == pixels(converted));
+}
+
 TEST_CASE("Convert: refuses what it cannot write, and leaves what was there", "[render][import]") {
     const fs::path dir = temp_dir() / "refuse";
     const std::string scene = pbrt_scene(dir);

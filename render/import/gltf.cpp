@@ -1004,6 +1004,33 @@ void merge_sidecar(json& target, const json& patch) {
     }
 }
 
+// The sidecar's file names (the native keys that name files) are relative to the glTF file's
+// folder, as the sidecar sits beside it; written relative to `to` instead, so that a converted
+// scene elsewhere finds them. A name that is absolute, or not found there (a lens the search
+// path finds), is left as it is.
+void rebase_file_names(json& v, const fs::path& from, const fs::path& to) {
+    static constexpr std::array<std::string_view, 6> kFileKeys{
+        "lens", "file", "texture", "map", "aperture_mask", "normal_map"};
+    if (v.is_array()) {
+        for (json& x : v) rebase_file_names(x, from, to);
+        return;
+    }
+    if (!v.is_object()) return;
+    for (auto& [key, value] : v.items()) {
+        const bool names_file = value.is_string() && std::find(kFileKeys.begin(), kFileKeys.end(),
+                                                               key) != kFileKeys.end();
+        if (!names_file) {
+            rebase_file_names(value, from, to);
+            continue;
+        }
+        const fs::path name = value.get<std::string>();
+        std::error_code ec;
+        if (name.is_absolute() || !fs::exists(from / name, ec)) continue;
+        const fs::path rebased = fs::relative(fs::absolute(from / name, ec), to, ec);
+        if (!ec && !rebased.empty()) value = rebased.generic_string();
+    }
+}
+
 class Importer {
 public:
     Importer(const GltfFile& g, const ImportOptions& options) : g_(g), options_(options) {
@@ -1523,12 +1550,16 @@ private:
     }
 
     // The paraxial optics of the camera block's lens, if it names one (looked up as the scene
-    // parser will: beside the glTF file, then the search path).
+    // parser will: in the folder the scene's names are relative to, then the search path).
     tl::expected<std::optional<optics::GaussianOptics>, std::string> lens_optics(
         const json& c) const {
         if (!c.contains("lens") || !c["lens"].is_string()) return std::nullopt;
         const std::string given = c["lens"].get<std::string>();
-        const std::string path = config::resolve_scene_path(given, config::scene_folder(g_.path));
+        // the folder the native scene's names are relative to (its sidecar names rebased to it)
+        const std::string folder = options_.paths_relative_to.empty()
+                                       ? config::scene_folder(g_.path)
+                                       : options_.paths_relative_to;
+        const std::string path = config::resolve_scene_path(given, folder);
         if (path.empty())
             return tl::unexpected(
                 fmt::format("camera.lens: file not found: \"{}\"", config::printable(given)));
@@ -1624,7 +1655,15 @@ private:
         const bool placed = patch->is_object() && patch->contains("camera") &&
                             (*patch)["camera"].is_object() &&
                             (*patch)["camera"].contains("position");
-        if (patch->is_object()) merge_sidecar(scene, *patch);
+        if (patch->is_object()) {
+            json names = *patch;
+            if (!options_.paths_relative_to.empty()) {
+                std::error_code ec;
+                rebase_file_names(names, fs::absolute(config::scene_folder(g_.path), ec),
+                                  fs::absolute(options_.paths_relative_to, ec));
+            }
+            merge_sidecar(scene, names);
+        }
         json& c = scene["camera"];
         const json& f = scene["film"];
         if (!c.is_object() || !f.is_object()) return;  // the scene parser says what is wrong
@@ -1804,7 +1843,7 @@ tl::expected<TriangleMesh, std::string> load_gltf_primitive(const GltfFile& g, i
         const glm::vec3 n(d.normal.value(i, 0), d.normal.value(i, 1), d.normal.value(i, 2));
         const float length = glm::length(n);
         if (std::isfinite(length) && length > 0.0f)
-            out.normals[i] = n / length;
+            out.normals[i] = unit_normal(n);
         else
             bad.push_back(i);
     }

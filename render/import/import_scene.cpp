@@ -143,12 +143,12 @@ tl::expected<std::vector<std::string>, std::string> convert_scene(const std::str
         return fail("is the scene being converted");
     const fs::path folder = fs::absolute(fs::path(out)).parent_path();
     options.paths_relative_to = folder.string();
-    auto imported = import_scene(in, options);
-    if (!imported) return tl::unexpected(imported.error());
-    // What is written must load as it will be loaded: from OUT, its names relative to OUT's
-    // folder, which must exist for a name like "../x.ply" to resolve.
+    // OUT's folder must exist for a name relative to it ("../x.ply") to resolve, in the import
+    // (a sidecar's lens) and in the check below (the scene loaded as it will be from OUT)
     fs::create_directories(folder, ec);
     if (ec) return fail(fmt::format("cannot create its folder: {}", ec.message()));
+    auto imported = import_scene(in, options);
+    if (!imported) return tl::unexpected(imported.error());
     const fs::path mesh_folder = folder / (fs::path(out).stem().string() + ".meshes");
     if (auto meshes = write_large_meshes(imported->scene, mesh_folder, folder); !meshes)
         return tl::unexpected(meshes.error());
