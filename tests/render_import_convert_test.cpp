@@ -16,6 +16,7 @@
 #include "render/frame/renderer.h"
 #include "render/import/import.h"
 #include "render/scene/scene_file.h"
+#include "tests/render_test_helpers.h"
 #include "tests/test_helpers.h"
 
 using namespace lensbake;
@@ -41,14 +42,7 @@ std::string read(const fs::path& p) {
 }
 
 std::vector<glm::vec3> pixels(const Scene& scene) {
-    auto cam = make_scene_camera(scene.camera, scene.film, scene.file, {});
-    INFO((cam ? std::string() : cam.error()));
-    REQUIRE(cam);
-    RenderOptions options;
-    options.threads = 2;
-    auto r = render::render(scene, *cam, options);
-    REQUIRE(r);
-    return r->image.pixels;
+    return testing::render_scene_image(scene).pixels;
 }
 
 Scene loaded(const tl::expected<Scene, std::string>& s) {

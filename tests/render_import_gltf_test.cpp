@@ -26,6 +26,7 @@
 #include "render/import/import.h"
 #include "render/scene/scene_file.h"
 #include "tests/png_files.h"
+#include "tests/render_test_helpers.h"
 #include "tests/test_helpers.h"
 
 using namespace lensbake;
@@ -246,13 +247,7 @@ image::Image render_image(Scene& scene) {
     scene.film.width = 32;
     scene.film.height = 32;
     scene.film.spp = 16;
-    auto cam = make_scene_camera(scene.camera, scene.film, scene.file, {});
-    REQUIRE(cam);
-    RenderOptions options;
-    options.threads = 2;
-    auto r = render::render(scene, *cam, options);
-    REQUIRE(r);
-    return std::move(r->image);
+    return testing::render_scene_image(scene);
 }
 
 bool has_note(const Imported& imported, const std::string& text) {

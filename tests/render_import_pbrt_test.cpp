@@ -19,6 +19,7 @@
 #include "render/frame/renderer.h"
 #include "render/import/pbrt.h"
 #include "render/scene/scene_file.h"
+#include "tests/render_test_helpers.h"
 #include "tests/test_helpers.h"
 
 using namespace lensbake;
@@ -71,13 +72,7 @@ std::string notes_of(const Imported& imported) {
 }
 
 image::Image render_scene(const Scene& scene) {
-    auto cam = make_scene_camera(scene.camera, scene.film, scene.file, {});
-    REQUIRE(cam);
-    RenderOptions options;
-    options.threads = 2;
-    auto r = render::render(scene, *cam, options);
-    REQUIRE(r);
-    return std::move(r->image);
+    return testing::render_scene_image(scene);
 }
 
 Scene parse(const std::string& text, const std::string& name) {

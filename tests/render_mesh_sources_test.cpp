@@ -17,6 +17,7 @@
 #include "render/frame/renderer.h"
 #include "render/scene/ply.h"
 #include "render/scene/scene_file.h"
+#include "tests/render_test_helpers.h"
 #include "tests/test_helpers.h"
 
 using namespace lensbake;
@@ -121,13 +122,7 @@ std::vector<glm::vec3> render_pixels(const std::string& text) {
     INFO(text);
     INFO((scene ? std::string() : scene.error()));
     REQUIRE(scene);
-    auto cam = make_scene_camera(scene->camera, scene->film, scene->file, {});
-    REQUIRE(cam);
-    RenderOptions options;
-    options.threads = 2;
-    auto r = render::render(*scene, *cam, options);
-    REQUIRE(r);
-    return r->image.pixels;
+    return testing::render_scene_image(*scene).pixels;
 }
 
 std::string error_of(const std::string& text) {
