@@ -104,15 +104,21 @@ TEST_CASE("OBJ materials: usemtl groups become materials of the kinds the librar
           "newmtl chrome\nKs 0.9 0.9 0.9\nillum 3\n"
           "newmtl lamp\nKe 4 3 2\nKd 0.2 0.2 0.2\n"
           "newmtl pbr\nKd 0.7 0.6 0.5\nPr 0.3\nPm 1\n"
-          "newmtl bumpy\nKd 0.5 0.5 0.5\nmap_Bump bump.png\nKa 0.1 0.1 0.1\nmap_Bump bump.png\n");
-    write("bump.png", "");  // never opened: map_Bump is only noted
+          "newmtl bumpy\nKd 0.5 0.5 0.5\nmap_Bump bump.png\nKa 0.1 0.1 0.1\nKa 0.1 0.1 0.1\n"
+          "newmtl normals\nKd 0.5 0.5 0.5\nmap_Bump -bm 1 blue.png\n");
+    // map_Bump: a grey height map (noted, not applied), and a normal map as exporters write
+    // one there (codes 128, 128, 255: read as the normal map it is)
+    image::Image grey{4, 4, std::vector<glm::vec3>(16, glm::vec3(0.5f))};
+    REQUIRE(image::write_image((temp_dir() / "bump.png").string(), grey));
+    image::Image blue{4, 4, std::vector<glm::vec3>(16, glm::vec3(0.2158605f, 0.2158605f, 1.0f))};
+    REQUIRE(image::write_image((temp_dir() / "blue.png").string(), blue));
     std::string obj_text = "mtllib kinds.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\n";
-    for (const char* g : {"red", "shiny", "glass", "chrome", "lamp", "pbr", "bumpy"})
+    for (const char* g : {"red", "shiny", "glass", "chrome", "lamp", "pbr", "bumpy", "normals"})
         obj_text += fmt::format("usemtl {}\nf 1 2 3\n", g);
     const std::string obj = write("kinds.obj", obj_text);
     const Scene s = parse(scene_with_mesh(obj, ""));
     const auto& shape = std::get<MeshShape>(s.shapes[0]);
-    REQUIRE(shape.group_material.size() == 8);  // "" (no faces) and the seven
+    REQUIRE(shape.group_material.size() == 9);  // "" (no faces) and the eight
     CHECK(named(s, "kinds/red").kind == MaterialKind::diffuse);
     CHECK(named(s, "kinds/red").albedo.x == Approx(0.8f));
     const Material& shiny = named(s, "kinds/shiny");
@@ -135,14 +141,19 @@ TEST_CASE("OBJ materials: usemtl groups become materials of the kinds the librar
     std::string notes;
     for (const std::string& n : s.notes) notes += n + "\n";
     CAPTURE(notes);
-    CHECK_THAT(notes, Contains("kinds.mtl:") && Contains("'map_Bump' is not used") &&
-                          Contains("'Ka' is not used") && Contains("scaled"));
+    CHECK_THAT(notes,
+               Contains("kinds.mtl:") && Contains("'Ka' is not used") && Contains("scaled") &&
+                   Contains("kinds.mtl:26: material bumpy: map_Bump bump.png is a height map") &&
+                   Contains("kinds.mtl:31: material normals: map_Bump blue.png is read as a "
+                            "tangent-space normal map"));
+    CHECK(named(s, "kinds/bumpy").normal_map < 0);
+    CHECK(named(s, "kinds/normals").normal_map >= 0);
     CHECK(std::count(s.notes.begin(), s.notes.end(), s.notes.front()) == 1);
     // the same file for a second shape: its materials are made once
     const Scene twice = parse(fmt::format(R"({{"camera": {{"type": "pinhole"}},
         "shapes": [{{"type": "mesh", "file": "{0}"}}, {{"type": "mesh", "file": "{0}"}}]}})",
                                           obj));
-    CHECK(twice.materials.size() == 8);
+    CHECK(twice.materials.size() == 9);
 }
 
 TEST_CASE("OBJ materials: each face renders with its group's material; map_Kd times Kd",

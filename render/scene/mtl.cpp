@@ -89,11 +89,12 @@ tl::expected<MtlLibrary, std::string> load_mtl(const std::string& path) {
         const auto map = [&]() -> tl::expected<std::string, std::string> {
             if (fields.size() < 2) return fail(fmt::format("{} needs a file name", keyword));
             if (fields.size() > 2)
-                note(fmt::format(
-                    "{}: options before the file name are not applied ({})", keyword,
-                    config::printable(std::string(line.substr(
-                        static_cast<std::size_t>(fields[1].data() - line.data()),
-                        static_cast<std::size_t>(fields.back().data() - fields[1].data()))))));
+                note(fmt::format("{}: options before the file name are not applied ({})", keyword,
+                                 config::printable(std::string(line.substr(
+                                     static_cast<std::size_t>(fields[1].data() - line.data()),
+                                     static_cast<std::size_t>(fields[fields.size() - 2].data() +
+                                                              fields[fields.size() - 2].size() -
+                                                              fields[1].data()))))));
             const std::filesystem::path file(std::string(fields.back()));
             const std::filesystem::path resolved = file.is_absolute() ? file : folder / file;
             std::error_code ec;
@@ -151,6 +152,9 @@ tl::expected<MtlLibrary, std::string> load_mtl(const std::string& path) {
             set(map(), m.map_kd);
         } else if (keyword == "norm") {
             set(map(), m.norm);
+        } else if (keyword == "map_Bump" || keyword == "bump") {
+            set(map(), m.bump);
+            m.bump_line = line_number;
         } else if (keyword == "map_Pr") {
             set(map(), m.map_pr);
         } else if (keyword == "map_Pm") {

@@ -5,9 +5,9 @@
 //
 // Read: `newmtl`, `Kd`, `Ks`, `Ke`, `Tf` (colours: r [g b]), `Ns`, `Ni`, `d`, `Tr` (d = 1 - Tr),
 // `illum`, `Pr`, `Pm` (the PBR extension's roughness and metallic), and the maps `map_Kd`,
-// `norm`, `map_Pr`, `map_Pm` (options such as `-s` or `-bm` before the file name are skipped,
-// each listed as a note). Statements that have no counterpart here (`Ka`, `map_Ka`, `map_Ks`,
-// `map_Ns`, `map_d`, `map_Bump` / `bump`: height maps, `refl`, `disp`, `decal`, ...) are listed
+// `norm`, `map_Bump` / `bump`, `map_Pr`, `map_Pm` (options such as `-s` or `-bm` before the file
+// name are skipped, each listed as a note). Statements that have no counterpart here (`Ka`,
+// `map_Ka`, `map_Ks`, `map_Ns`, `map_d`, `refl`, `disp`, `decal`, ...) are listed
 // once each as a note with file:line and otherwise skipped. Numbers must be finite and in range
 // (colours and d, Pr, Pm in [0, 1], Ns in [0, 1e4], Ni in [0, 10]), every statement must follow
 // a `newmtl` and map files must exist: the first problem is an error "file:line: ...".
@@ -32,6 +32,10 @@ struct MtlMaterial {
     int illum = -1;                            // -1: not given
     float pr = -1.0f, pm = -1.0f;              // -1: not given (then the material is not PBR)
     std::string map_kd, norm, map_pr, map_pm;  // resolved paths; empty: none
+    // map_Bump / bump: a height map in the format, a tangent-space normal map as many exporters
+    // write it (Blender's among them); the scene reader looks at the image to tell which
+    std::string bump;
+    std::size_t bump_line = 0;
 };
 
 struct MtlLibrary {

@@ -82,9 +82,8 @@ struct Reader {
             t.fail("texture", gltf.error());
             return -1;
         }
-        auto loaded = texture_cache.load_embedded(file, image, decoding, [&] {
-            return load_gltf_image(**gltf, image, decoding);
-        });
+        auto loaded = texture_cache.load_embedded(
+            file, image, decoding, [&] { return load_gltf_image(**gltf, image, decoding); });
         if (!loaded) {
             t.fail("gltf_image", loaded.error());
             return -1;
@@ -578,6 +577,34 @@ struct Reader {
     }
 
     // An .mtl material as the renderer's (docs/import.md, "OBJ materials").
+    // map_Bump: the format's height map, or, as exporters such as Blender's write it, a
+    // tangent-space normal map. Read as a normal map when its texels say it is one (RGB, the
+    // mean texel within 0.15 of the flat normal's (0.5, 0.5) in red and green and above 0.6 in
+    // blue); a height map is noted and not applied (the renderer reads normal maps only).
+    void bump_map(JsonFields& f, const MtlMaterial& x, Material& m) {
+        auto loaded = texture_cache.load(x.bump, TextureDecoding::linear);
+        if (!loaded) {
+            f.fail("file", fmt::format("{}:{}: map_Bump: {}", x.file, x.bump_line, loaded.error()));
+            return;
+        }
+        const ImageTexture& t = **loaded;
+        glm::dvec3 mean(0.0);
+        if (t.channels == 3)
+            for (std::size_t i = 0; i + 2 < t.texels.size(); i += 3)
+                mean += glm::dvec3(t.texels[i], t.texels[i + 1], t.texels[i + 2]);
+        mean /= std::max<double>(1.0, static_cast<double>(t.texels.size() / 3));
+        const bool normals = t.channels == 3 && std::abs(mean.x - 0.5) < 0.15 &&
+                             std::abs(mean.y - 0.5) < 0.15 && mean.z > 0.6;
+        scene.notes.push_back(fmt::format(
+            "{}:{}: material {}: map_Bump {} {}", x.file, x.bump_line, config::printable(x.name),
+            config::printable(std::filesystem::path(x.bump).filename().string()),
+            normals ? "is read as a tangent-space normal map (its texels are the bluish ones of "
+                      "a normal map)"
+                    : "is a height map, not applied (the renderer reads normal maps: give one "
+                      "with norm)"));
+        if (normals) m.normal_map = scene_texture(*loaded);
+    }
+
     Material from_mtl(JsonFields& f, const MtlMaterial& x, const std::string& stem) {
         Material m;
         m.name = stem + "/" + x.name;
@@ -637,6 +664,8 @@ struct Reader {
         }
         if (!x.norm.empty() && m.kind != MaterialKind::emissive)
             m.normal_map = texture_index(f, "file", x.norm, TextureDecoding::linear);
+        else if (!x.bump.empty() && m.kind != MaterialKind::emissive)
+            bump_map(f, x, m);
         return m;
     }
 
