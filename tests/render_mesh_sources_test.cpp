@@ -226,6 +226,8 @@ TEST_CASE("PLY: bad files are errors naming the file and the header line", "[ren
                Contains("t.ply:13: vertex 2: y: 'abc' is not a number"));
     CHECK_THAT(ply_error(ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n3 0 1.5 2\n"),
                Contains("t.ply:14: face 0: vertex_indices: '1.5' is not a whole number"));
+    CHECK_THAT(ply_error(ply_header("ascii", 3, 1) + "0 0 0\n1 0 0 7\n0 1 0\n3 0 1 2\n"),
+               Contains("t.ply:12: vertex 1: more values on its line than the header's 3"));
     // an index past the vertices, a position that is not finite
     std::string bad = ply_ascii();
     bad.replace(bad.rfind("3 0 3 1"), 7, "3 0 9 1");

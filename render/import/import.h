@@ -50,7 +50,7 @@ tl::expected<Scene, std::string> load_any_scene(const std::string& path,
                                                 const ImportOptions& options);
 
 // `render convert IN --out OUT.json`: IN imported with its file names relative to OUT's folder,
-// the native scene checked by parsing it as OUT, then written to OUT (pretty, 2-space indent)
+// the native scene checked by loading it as from OUT, then written to OUT (pretty, 2-space indent)
 // through a temporary file and a rename, so that an OUT that was there is replaced whole or not
 // at all. OUT must end in .json and must not be IN. Named meshes of more than
 // kMaxInlineMeshVertices vertices (pbrt's trianglemesh) are written as binary PLY files into the

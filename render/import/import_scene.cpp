@@ -149,15 +149,17 @@ tl::expected<std::vector<std::string>, std::string> convert_scene(const std::str
     if (ec) return fail(fmt::format("cannot create its folder: {}", ec.message()));
     auto imported = import_scene(in, options);
     if (!imported) return tl::unexpected(imported.error());
-    const fs::path mesh_folder = folder / (fs::path(out).stem().string() + ".meshes");
-    if (auto meshes = write_large_meshes(imported->scene, mesh_folder, folder); !meshes)
-        return tl::unexpected(meshes.error());
-    const std::string text = imported->scene.dump(2) + "\n";
+    // Loaded from OUT before a byte is written (its large meshes still in it: the PLY files they
+    // become read back to the same floats, tests/render_import_convert_test.cpp)
     if (auto check = parse_scene_json(imported->scene, out); !check)
         return tl::unexpected(
             fmt::format("{}: the converted scene does not load (nothing was "
                         "written): {}",
                         config::printable(in), check.error()));
+    const fs::path mesh_folder = folder / (fs::path(out).stem().string() + ".meshes");
+    if (auto meshes = write_large_meshes(imported->scene, mesh_folder, folder); !meshes)
+        return tl::unexpected(meshes.error());
+    const std::string text = imported->scene.dump(2) + "\n";
     const auto bytes = std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
     if (auto written = cache::write_file_atomically(out, bytes); !written)
         return tl::unexpected(written.error());

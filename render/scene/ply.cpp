@@ -297,6 +297,13 @@ public:
                         out.corners.push_back(static_cast<std::uint32_t>(*v));
                     }
                 }
+                // ASCII: one element a line, as every writer makes them; values left on the line
+                // mean the header and the body disagree, and reading on would shift every value
+                if (h_.format == PlyFormat::ascii && !at_line_end())
+                    return fail(
+                        fmt::format("{} {}: more values on its line than the header's {} "
+                                    "properties",
+                                    e.name, i, e.properties.size()));
                 if (is_vertex) {
                     if (!std::isfinite(position.x) || !std::isfinite(position.y) ||
                         !std::isfinite(position.z))
@@ -345,6 +352,15 @@ private:
         U u;
         std::memcpy(&u, b, sizeof(U));
         return u;
+    }
+
+    // Whether only blanks are left on the current line (or the file ends).
+    bool at_line_end() const {
+        std::size_t p = pos_;
+        while (p < bytes_.size() && bytes_[p] != '\n' &&
+               std::isspace(static_cast<unsigned char>(bytes_[p])))
+            ++p;
+        return p >= bytes_.size() || bytes_[p] == '\n';
     }
 
     std::optional<double> ascii_value(const ScalarType& t) {
