@@ -137,7 +137,8 @@ render::ImportOptions import_options(bool strict, const std::string& lens) {
 int run_convert(int argc, char** argv) {
     CLI::App app{
         "render convert: writes the native scene (JSON, docs/scene-format.md) of a pbrt-v4 "
-        "(.pbrt) or glTF 2.0 (.gltf, .glb) scene, to edit or to render"};
+        "(.pbrt) or glTF 2.0 (.gltf, .glb) scene, to edit or to render",
+        "render convert"};
     config::add_version_flag(app);
     std::string in, out, lens;
     bool strict = false;
