@@ -108,13 +108,8 @@ tl::expected<LensText, std::string> split_lines(std::string_view text, std::stri
     LensText out;
     int number = 0;
     size_t begin = 0;
-    while (begin < text.size()) {
-        size_t end = text.find('\n', begin);
-        if (end == std::string_view::npos) end = text.size();
-        std::string_view raw = text.substr(begin, end - begin);
-        begin = end + 1;
-        ++number;
-        if (!raw.empty() && raw.back() == '\r') raw.remove_suffix(1);
+    std::string_view raw;
+    while (lens_text::next_line(text, begin, number, raw)) {
         if (raw.size() > max_lens_line_bytes)
             return Error(at_line(file, number,
                                  fmt::format("line is longer than {} bytes", max_lens_line_bytes)));

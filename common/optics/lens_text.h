@@ -4,6 +4,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstddef>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -15,6 +16,20 @@ namespace lensbake::optics::lens_text {
 
 inline std::string at_line(std::string_view file, int line, std::string_view message) {
     return fmt::format("{}:{}: {}", file, line, message);
+}
+
+// The next line of `text` from `begin` (moved past its '\n'), numbered from 1 in `number`, a
+// CR before the '\n' dropped; false at the end of the text.
+inline bool next_line(std::string_view text, std::size_t& begin, int& number,
+                      std::string_view& line) {
+    if (begin >= text.size()) return false;
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string_view::npos) end = text.size();
+    line = text.substr(begin, end - begin);
+    begin = end + 1;
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    return true;
 }
 
 inline bool is_blank(char c) {
